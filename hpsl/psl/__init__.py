@@ -1,0 +1,1 @@
+"""The PSL learners: pure numpy, no robot, no rerun."""
