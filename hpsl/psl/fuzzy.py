@@ -1,0 +1,685 @@
+"""Fuzzy Predictive Sequence Learning with contexts (SPEC section 3; Papers VI and VII).
+
+The library is a forest: a new hypothesis either is a root ``(e_t) => e_{t+1}`` or
+extends an existing one by one *older* condition, so its match is
+``alpha(child) = min(alpha(parent), E_child(e_{t-|child|+1}))``. Hypotheses are stored
+level by level (level = body length); matching walks down the levels with numpy,
+evaluating only the children of parents that matched. Per-context confidences are
+two columns (numerator, denominator) per context of one array.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import attrs
+import numpy as np
+
+from hpsl.psl._io import load_arrays, save_arrays
+from hpsl.psl.trace import LearningTrace
+
+CONJUNCTIONS = ("min", "product", "mean", "rms")
+SELECTIONS = ("longest", "best-match")
+STRATEGIES = ("paper7", "paper6")
+
+_FILE_KIND = "FuzzyPSL"
+_FILE_VERSION = 1
+
+
+class _Rows:
+    """A growable 2-D (or 1-D) numpy array with amortised O(1) appends."""
+
+    __slots__ = ("data", "n")
+
+    def __init__(self, width: int | None, dtype=np.float64, capacity: int = 64):
+        shape = (capacity,) if width is None else (capacity, width)
+        self.data = np.zeros(shape, dtype=dtype)
+        self.n = 0
+
+    def append(self, row) -> int:
+        if self.n == self.data.shape[0]:
+            grown = np.zeros((2 * self.n,) + self.data.shape[1:], dtype=self.data.dtype)
+            grown[: self.n] = self.data[: self.n]
+            self.data = grown
+        self.data[self.n] = row
+        self.n += 1
+        return self.n - 1
+
+    def view(self) -> np.ndarray:
+        return self.data[: self.n]
+
+
+class _Level:
+    """All hypotheses of one body length, with contiguous arrays for vectorised matching."""
+
+    __slots__ = ("ids", "cond", "parent_pos")
+
+    def __init__(self, dim: int):
+        self.ids = _Rows(None, np.int64)          # hypothesis index
+        self.cond = _Rows(dim)                    # scaled center of the level's own (oldest) condition
+        self.parent_pos = _Rows(None, np.int64)   # position of the parent in the level above
+
+
+@attrs.frozen(eq=False)
+class FuzzyHypothesis:
+    """One hypothesis of a :class:`FuzzyPSL` library (a read-only view)."""
+
+    index: int
+    body: np.ndarray = attrs.field(repr=False)
+    """Condition centers, shape ``(|h|, D)``, oldest first."""
+    head: np.ndarray = attrs.field(repr=False)
+    """Head center, shape ``(D,)``."""
+    parent: int | None
+    """Index of the hypothesis this one extends, or ``None`` for a root."""
+    _library: "FuzzyPSL" = attrs.field(repr=False, alias="library")
+
+    @property
+    def length(self) -> int:
+        return self.body.shape[0]
+
+    def confidence(self, context: str) -> float:
+        """``C(h)`` within ``context`` (SPEC section 3); 0 where never matched there."""
+        k = self._library._context_index(context)
+        return float(self._library._confidence_matrix(np.array([self.index]))[0, k])
+
+
+@attrs.frozen(eq=False)
+class FuzzyPrediction:
+    """A prediction of the next event: the aggregated fuzzy set and its defuzzified center."""
+
+    event: np.ndarray | None
+    """Defuzzified predicted event ``(D,)``, or ``None`` when nothing matched."""
+    trust: float
+    """``exp(sum M(h) log2 M(h))`` over weighted hypotheses; 0 when there is no prediction."""
+    hypothesis: int | None
+    """Index of the top-weighted hypothesis, or ``None``."""
+    weights: np.ndarray = attrs.field(repr=False)
+    """Weights ``M(h)`` of the hypotheses that take part (aligned with ``hypotheses``)."""
+    hypotheses: np.ndarray = attrs.field(repr=False)
+    """Indices of the hypotheses that take part."""
+    _heads_scaled: np.ndarray = attrs.field(repr=False, alias="heads_scaled")
+    _library: "FuzzyPSL" = attrs.field(repr=False, alias="library")
+
+    def membership(self, event) -> float:
+        """The aggregated prediction set evaluated at ``event``: ``max_h M(h) E_h(event)``."""
+        e = self._library._check_event(event, "event")
+        if self.weights.size == 0:
+            return 0.0
+        m = self._library._membership(self._heads_scaled, e * self._library._inv_eps)
+        return float(np.max(self.weights * m))
+
+
+def _no_prediction(library: "FuzzyPSL") -> FuzzyPrediction:
+    return FuzzyPrediction(None, 0.0, None, np.zeros(0), np.zeros(0, np.int64),
+                           np.zeros((0, library.dim)), library)
+
+
+class FuzzyPSL:
+    """Fuzzy PSL learner with named contexts.
+
+    Parameters
+    ----------
+    eps
+        Cone widths: a scalar (same for every dimension) or one positive width per
+        dimension. The membership of a value falls to 0 at distance ``eps``.
+    alpha_hat
+        Precision ``α̂``: a prediction whose membership of the true next event is below
+        it counts as wrong during learning, and a head "fits" when its membership is at
+        least this.
+    conjunction
+        How per-dimension memberships combine into one: ``"min"`` (the papers),
+        ``"product"``, ``"mean"`` or ``"rms"``.
+    match_floor
+        Memberships below this count as no match; above it they are rescaled to
+        ``(m - b) / (1 - b)``.
+    saturation
+        During learning, no hypothesis is grown from ``h̄`` when its confidence is at
+        least this (1 in the papers; ``alpha_hat`` in the controller preset).
+    selection
+        ``"longest"`` (Paper VII: longest matching, then best match) or ``"best-match"``
+        (best match, then longest).
+    strategy
+        ``"paper7"`` (match set of Paper VII, center-of-max) or ``"paper6"`` (per distinct
+        head the best-matching then longest hypothesis, weights ``α·C̃``, squared
+        center-of-sum defuzzification).
+    dim
+        The event dimension; inferred from ``eps`` when it is a vector, otherwise fixed by
+        the first demonstration.
+    """
+
+    def __init__(self, eps, alpha_hat: float = 0.95, *, conjunction: str = "min",
+                 match_floor: float = 0.0, saturation: float = 1.0,
+                 selection: str = "longest", strategy: str = "paper7",
+                 dim: int | None = None):
+        eps_arr = np.asarray(eps, dtype=np.float64)
+        if eps_arr.ndim > 1 or eps_arr.size == 0:
+            raise ValueError(f"eps must be a positive scalar or a 1-D vector, got shape {eps_arr.shape}")
+        if not np.all(np.isfinite(eps_arr)) or np.any(eps_arr <= 0):
+            raise ValueError(f"eps must be finite and > 0 in every dimension, got {eps_arr.tolist()}")
+        if not (0.0 < float(alpha_hat) <= 1.0):
+            raise ValueError(f"alpha_hat must be in (0, 1], got {alpha_hat!r}")
+        if conjunction not in CONJUNCTIONS:
+            raise ValueError(f"unknown conjunction {conjunction!r}; choose one of {CONJUNCTIONS}")
+        if not (0.0 <= float(match_floor) < 1.0):
+            raise ValueError(f"match_floor must be in [0, 1), got {match_floor!r}")
+        if not (0.0 < float(saturation) <= 1.0):
+            raise ValueError(f"saturation must be in (0, 1], got {saturation!r}")
+        if selection not in SELECTIONS:
+            raise ValueError(f"unknown selection {selection!r}; choose one of {SELECTIONS}")
+        if strategy not in STRATEGIES:
+            raise ValueError(f"unknown strategy {strategy!r}; choose one of {STRATEGIES}")
+        if conjunction in ("mean", "rms") and match_floor == 0.0:
+            warnings.warn(
+                f"conjunction={conjunction!r} with match_floor=0: almost every hypothesis matches "
+                "a little, so 'longest first' always selects the single longest hypothesis; "
+                "set match_floor (e.g. 0.65 as in FuzzyPSL.controller_preset)", stacklevel=2)
+        self.alpha_hat = float(alpha_hat)
+        self.conjunction = conjunction
+        self.match_floor = float(match_floor)
+        self.saturation = float(saturation)
+        self.selection = selection
+        self.strategy = strategy
+        self._eps_given = eps_arr
+        self._dim: int | None = None
+        self._contexts: list[str] = []
+        self._context_pos: dict[str, int] = {}
+        if eps_arr.ndim == 1:
+            if dim is not None and dim != eps_arr.size:
+                raise ValueError(f"dim={dim} does not match eps of length {eps_arr.size}")
+            self._init_dim(eps_arr.size)
+        elif dim is not None:
+            self._init_dim(int(dim))
+
+    # ------------------------------------------------------------------ presets
+    @classmethod
+    def controller_preset(cls, eps, alpha_hat: float = 0.9, **kwargs) -> "FuzzyPSL":
+        """The documented controller preset: mean conjunction, match floor 0.65,
+        saturation at ``alpha_hat`` (SPEC section 3)."""
+        kwargs.setdefault("conjunction", "mean")
+        kwargs.setdefault("match_floor", 0.65)
+        kwargs.setdefault("saturation", alpha_hat)
+        return cls(eps, alpha_hat, **kwargs)
+
+    # ------------------------------------------------------------------ storage
+    def _init_dim(self, dim: int) -> None:
+        if dim < 1:
+            raise ValueError(f"event dimension must be >= 1, got {dim}")
+        self._dim = dim
+        eps = np.broadcast_to(self._eps_given, (dim,)).astype(np.float64)
+        self.eps = eps
+        self._inv_eps = 1.0 / eps
+        self._parent = _Rows(None, np.int64)
+        self._length = _Rows(None, np.int64)
+        self._level_pos = _Rows(None, np.int64)
+        self._cond = _Rows(dim)          # raw center of each hypothesis' own (oldest) condition
+        self._head = _Rows(dim)          # raw head centers
+        self._head_s = _Rows(dim)        # scaled head centers
+        self._num = np.zeros((64, 4))    # per-context numerator of C(h)
+        self._den = np.zeros((64, 4))    # per-context denominator of C(h)
+        self._levels: list[_Level] = []
+
+    @property
+    def dim(self) -> int | None:
+        """Event dimension ``D`` (``None`` until known)."""
+        return self._dim
+
+    @property
+    def contexts(self) -> tuple[str, ...]:
+        """Context names in creation order."""
+        return tuple(self._contexts)
+
+    @property
+    def max_length(self) -> int:
+        """Length of the longest hypothesis (the history a prediction needs)."""
+        return len(self._levels)
+
+    def __len__(self) -> int:
+        return 0 if self._dim is None else self._parent.n
+
+    @property
+    def hypotheses(self) -> "_HypothesisView":
+        """The library in creation order (read-only records)."""
+        return _HypothesisView(self)
+
+    def add_context(self, name: str) -> int:
+        """Create a context (no-op if it exists); return its column."""
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"context names are non-empty strings, got {name!r}")
+        if name in self._context_pos:
+            return self._context_pos[name]
+        if self._dim is None:
+            raise ValueError("the event dimension is not known yet; learn a demonstration first "
+                             "or pass dim= / a vector eps")
+        k = len(self._contexts)
+        if k == self._num.shape[1]:
+            self._num = np.concatenate([self._num, np.zeros_like(self._num)], axis=1)
+            self._den = np.concatenate([self._den, np.zeros_like(self._den)], axis=1)
+        self._contexts.append(name)
+        self._context_pos[name] = k
+        return k
+
+    def _context_index(self, name: str) -> int:
+        try:
+            return self._context_pos[name]
+        except (KeyError, TypeError):
+            raise KeyError(f"unknown context {name!r}; known contexts: {self.contexts}") from None
+
+    def _add_hypothesis(self, parent: int | None, cond: np.ndarray, head: np.ndarray) -> int:
+        idx = self._parent.n
+        if idx == self._num.shape[0]:
+            pad = np.zeros_like(self._num)
+            self._num = np.concatenate([self._num, pad])
+            self._den = np.concatenate([self._den, pad])
+        length = 1 if parent is None else int(self._length.data[parent]) + 1
+        if length > len(self._levels):
+            self._levels.append(_Level(self._dim))
+        level = self._levels[length - 1]
+        pos = level.ids.append(idx)
+        level.cond.append(cond * self._inv_eps)
+        level.parent_pos.append(-1 if parent is None else self._level_pos.data[parent])
+        self._parent.append(-1 if parent is None else parent)
+        self._length.append(length)
+        self._level_pos.append(pos)
+        self._cond.append(cond)
+        self._head.append(head)
+        self._head_s.append(head * self._inv_eps)
+        return idx
+
+    # ------------------------------------------------------------------ input checks
+    def _check_events(self, events, what: str, min_rows: int = 1) -> np.ndarray:
+        arr = np.asarray(events, dtype=np.float64) if not isinstance(events, np.ndarray) else events
+        if arr.dtype.kind not in "fiub":
+            raise TypeError(f"{what} must be numeric, got dtype {arr.dtype}")
+        arr = np.asarray(arr, dtype=np.float64)
+        if arr.ndim != 2:
+            raise ValueError(f"{what} must be a 2-D array (T, D), got shape {arr.shape}")
+        if arr.shape[0] < min_rows:
+            raise ValueError(f"{what} is empty: it needs at least {min_rows} event(s), got {arr.shape[0]}")
+        if self._dim is not None and arr.shape[1] != self._dim:
+            raise ValueError(f"{what} has dimension {arr.shape[1]}, this library expects D={self._dim}")
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            raise ValueError(f"{what} contains NaN or inf (first at row {bad[0]}, column {bad[1]})")
+        return arr
+
+    def _check_event(self, event, what: str) -> np.ndarray:
+        e = np.asarray(event, dtype=np.float64)
+        if e.shape != (self._dim,):
+            raise ValueError(f"{what} must have shape ({self._dim},), got {e.shape}")
+        if not np.all(np.isfinite(e)):
+            raise ValueError(f"{what} contains NaN or inf")
+        return e
+
+    def _lambda(self, responsibilities) -> np.ndarray:
+        k = len(self._contexts)
+        if responsibilities is None:
+            return np.full(k, 1.0 / k)
+        lam = np.zeros(k)
+        if isinstance(responsibilities, Mapping):
+            for name, w in responsibilities.items():
+                lam[self._context_index(name)] = w
+        else:
+            arr = np.asarray(responsibilities, dtype=np.float64)
+            if arr.shape != (k,):
+                raise ValueError(f"responsibilities must be a mapping or a vector of length {k} "
+                                 f"(contexts {self.contexts}), got shape {arr.shape}")
+            lam[:] = arr
+        if not np.all(np.isfinite(lam)) or np.any(lam < 0) or lam.sum() <= 0:
+            raise ValueError(f"responsibilities must be finite, >= 0 and not all 0, got {lam.tolist()}")
+        return lam / lam.sum()
+
+    # ------------------------------------------------------------------ core math
+    def _membership(self, centers_s: np.ndarray, e_s: np.ndarray) -> np.ndarray:
+        """Cone membership of scaled event ``e_s`` in each row of ``centers_s`` (SPEC section 3)."""
+        d = np.abs(centers_s - e_s)
+        conj = self.conjunction
+        if conj == "min":
+            m = 1.0 - d.max(axis=1)
+        elif conj == "product":
+            m = np.prod(np.maximum(1.0 - d, 0.0), axis=1)
+        elif conj == "mean":
+            m = np.maximum(1.0 - d, 0.0).mean(axis=1)
+        else:  # rms of the per-dimension misses
+            miss = np.minimum(d, 1.0)
+            m = 1.0 - np.sqrt(np.mean(miss * miss, axis=1))
+        b = self.match_floor
+        if b > 0.0:
+            return np.where(m > b, (m - b) / (1.0 - b), 0.0)
+        return np.maximum(m, 0.0)
+
+    def _match(self, hist_s: np.ndarray, newest: int) -> list[np.ndarray]:
+        """α of every hypothesis, per level, against the scaled history ending at row ``newest``.
+
+        Returns one array per level evaluated (level ℓ's array aligned with its ``ids``);
+        deeper levels are left out once a level has no match or the history runs out.
+        """
+        levels = self._levels
+        if not levels:
+            return []
+        first = levels[0]
+        a = self._membership(first.cond.view(), hist_s[newest])
+        alphas = [a]
+        depth = min(len(levels), newest + 1)
+        for ell in range(1, depth):
+            if not a.any():
+                break
+            level = levels[ell]
+            pa = a[level.parent_pos.view()]
+            cand = np.flatnonzero(pa)
+            nxt = np.zeros(level.ids.n)
+            if cand.size:
+                m = self._membership(level.cond.data[cand], hist_s[newest - ell])
+                nxt[cand] = np.minimum(pa[cand], m)
+            a = nxt
+            alphas.append(a)
+        return alphas
+
+    def _confidence_matrix(self, ids: np.ndarray) -> np.ndarray:
+        k = len(self._contexts)
+        num = self._num[ids, :k]
+        den = self._den[ids, :k]
+        out = np.zeros_like(num)
+        np.divide(num, den, out=out, where=den > 0)
+        return out
+
+    def _match_set(self, alphas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Hypotheses taking part in the prediction and their α.
+
+        Paper VII: the longest matching with the highest α (or the reverse order with
+        ``selection="best-match"``). Paper VI: per distinct head, the best-matching then
+        longest hypothesis.
+        """
+        empty = (np.zeros(0, np.int64), np.zeros(0))
+        if self.strategy == "paper6":
+            ids_l, a_l, len_l = [], [], []
+            for ell, a in enumerate(alphas):
+                nz = np.flatnonzero(a)
+                if nz.size:
+                    ids_l.append(self._levels[ell].ids.data[nz])
+                    a_l.append(a[nz])
+                    len_l.append(np.full(nz.size, ell + 1))
+            if not ids_l:
+                return empty
+            ids = np.concatenate(ids_l)
+            al = np.concatenate(a_l)
+            ln = np.concatenate(len_l)
+            _, group = np.unique(self._head.data[ids], axis=0, return_inverse=True)
+            group = group.reshape(-1)
+            order = np.lexsort((ids, -ln, -al, group))
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = group[order][1:] != group[order][:-1]
+            keep = np.sort(order[first])
+            return ids[keep], al[keep]
+        if self.selection == "longest":
+            for ell in range(len(alphas) - 1, -1, -1):
+                a = alphas[ell]
+                amax = a.max()
+                if amax > 0.0:
+                    pos = np.flatnonzero(a == amax)
+                    return self._levels[ell].ids.data[pos], a[pos]
+            return empty
+        # best-match: highest α anywhere, then the longest among those
+        best = 0.0
+        for a in alphas:
+            if a.size:
+                best = max(best, float(a.max()))
+        if best <= 0.0:
+            return empty
+        for ell in range(len(alphas) - 1, -1, -1):
+            pos = np.flatnonzero(alphas[ell] == best)
+            if pos.size:
+                return self._levels[ell].ids.data[pos], alphas[ell][pos]
+        return empty  # pragma: no cover
+
+    def _weights(self, ids: np.ndarray, alpha: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """Weights ``M(h)`` for each hypothesis in the match set under each column of ``lam``.
+
+        ``lam`` has shape (K, J): J responsibility vectors; returns (|ids|, J).
+        """
+        w = self._confidence_matrix(ids) @ lam
+        if self.strategy == "paper6":
+            w = w * alpha[:, None]
+        return w
+
+    def _prediction(self, ids: np.ndarray, w: np.ndarray, pair: np.ndarray | None) -> FuzzyPrediction:
+        """Defuzzify one weight vector ``w`` over match-set hypotheses ``ids``."""
+        pos = w > 0.0
+        if not pos.any():
+            return _no_prediction(self)
+        ids, w = ids[pos], w[pos]
+        heads = self._head.data[ids]
+        heads_s = self._head_s.data[ids]
+        trust = math.exp(float(np.sum(w * np.log2(w))))
+        top = int(np.argmax(w))
+        if self.strategy == "paper6":
+            # E(e_j) at each head center, squared center-of-sum (Paper VI)
+            e_at = np.max(w[:, None] * pair[np.ix_(pos, pos)], axis=0)
+            sq = e_at * e_at
+            event = (sq @ heads) / sq.sum()
+        else:
+            tops = w == w[top]
+            if tops.sum() == 1:
+                event = heads[top].copy()
+            else:  # center of max: midpoint of the extreme head centers reaching the maximum
+                event = 0.5 * (heads[tops].min(axis=0) + heads[tops].max(axis=0))
+        return FuzzyPrediction(event, trust, int(ids[top]), w, ids, heads_s, self)
+
+    def _pairwise(self, ids: np.ndarray) -> np.ndarray | None:
+        if self.strategy != "paper6" or ids.size == 0:
+            return None
+        heads_s = self._head_s.data[ids]
+        # pair[h, j] = E_h(center of head j)
+        return np.stack([self._membership(heads_s, heads_s[j]) for j in range(ids.size)], axis=1)
+
+    # ------------------------------------------------------------------ prediction
+    def _prepare(self, history) -> np.ndarray | None:
+        if self._dim is None:
+            return None
+        hist = self._check_events(history, "history")
+        keep = max(1, self.max_length)
+        return hist[-keep:] * self._inv_eps
+
+    def predict(self, history, responsibilities=None) -> FuzzyPrediction:
+        """Predict the event that follows ``history`` (rows oldest first, newest last).
+
+        ``responsibilities`` maps context names to weights (normalised here); default:
+        all contexts equal.
+        """
+        hist_s = self._prepare(history)
+        if hist_s is None or not self._contexts or len(self) == 0:
+            return _no_prediction(self) if self._dim is not None else FuzzyPrediction(
+                None, 0.0, None, np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 0)), self)
+        lam = self._lambda(responsibilities)
+        ids, alpha = self._match_set(self._match(hist_s, hist_s.shape[0] - 1))
+        if ids.size == 0:
+            return _no_prediction(self)
+        w = self._weights(ids, alpha, lam[:, None])[:, 0]
+        return self._prediction(ids, w, self._pairwise(ids))
+
+    def predict_with_contexts(self, history, responsibilities=None
+                              ) -> tuple[FuzzyPrediction, dict[str, FuzzyPrediction]]:
+        """The combined prediction and one per context (as if ``λ(C) = 1``), from one matching pass."""
+        hist_s = self._prepare(history)
+        if hist_s is None or not self._contexts or len(self) == 0:
+            none = self.predict(np.zeros((1, self._dim or 1))) if self._dim else _no_prediction(self)
+            return none, {c: none for c in self._contexts}
+        k = len(self._contexts)
+        lam = self._lambda(responsibilities)
+        ids, alpha = self._match_set(self._match(hist_s, hist_s.shape[0] - 1))
+        if ids.size == 0:
+            none = _no_prediction(self)
+            return none, {c: none for c in self._contexts}
+        cols = np.concatenate([lam[:, None], np.eye(k)], axis=1)
+        w = self._weights(ids, alpha, cols)
+        pair = self._pairwise(ids)
+        combined = self._prediction(ids, w[:, 0], pair)
+        per = {c: self._prediction(ids, w[:, j + 1], pair) for j, c in enumerate(self._contexts)}
+        return combined, per
+
+    def explain(self, history, event) -> int | None:
+        """The hypothesis selected to explain ``event`` after ``history`` (PSLH, Paper V).
+
+        Among the matching hypotheses whose head fits ``event`` (membership >= ``alpha_hat``):
+        the longest, then the best-matching, then the earliest created; ``None`` if none.
+        """
+        hist_s = self._prepare(history)
+        if hist_s is None or len(self) == 0:
+            return None
+        e_s = self._check_event(event, "event") * self._inv_eps
+        alphas = self._match(hist_s, hist_s.shape[0] - 1)
+        for ell in range(len(alphas) - 1, -1, -1):
+            nz = np.flatnonzero(alphas[ell])
+            if nz.size == 0:
+                continue
+            ids = self._levels[ell].ids.data[nz]
+            ok = self._membership(self._head_s.data[ids], e_s) >= self.alpha_hat
+            if ok.any():
+                a = alphas[ell][nz][ok]
+                return int(ids[ok][np.flatnonzero(a == a.max())[0]])
+        return None
+
+    # ------------------------------------------------------------------ learning
+    def learn(self, events, context: str = "default") -> LearningTrace:
+        """Learn one demonstration under one context (``λ = 1`` for it, 0 for the rest).
+
+        Returns the trace of what was predicted for each ``events[t+1]`` before learning from it.
+        """
+        if self._dim is None:
+            arr = np.asarray(events, dtype=np.float64)
+            if arr.ndim != 2:
+                raise ValueError(f"events must be a 2-D array (T, D), got shape {arr.shape}")
+            self._init_dim(arr.shape[1])
+        ev = self._check_events(events, "demonstration", min_rows=2)
+        k = self.add_context(context)
+        ev_s = ev * self._inv_eps
+        T = ev.shape[0]
+        predictions: list[np.ndarray | None] = [None] * (T - 1)
+        trust = np.zeros(T - 1)
+        n_before = len(self)
+        alpha_hat, saturation = self.alpha_hat, self.saturation
+        for t in range(T - 1):
+            alphas = self._match(ev_s, t)
+            ids, alpha = self._match_set(alphas)
+            nxt_s = ev_s[t + 1]
+            new_alpha = 0.0
+            new_idx = -1
+            fit_best = 0.0
+            if ids.size:
+                w = self._confidence_matrix(ids)[:, k]
+                if self.strategy == "paper6":
+                    w = w * alpha
+                pred = self._prediction(ids, w, self._pairwise(ids))
+                predictions[t] = pred.event
+                trust[t] = pred.trust
+                head_fit = self._membership(self._head_s.data[ids], nxt_s)
+                fit_best = float(np.max(w * head_fit))
+            if fit_best < alpha_hat:
+                fitting = np.flatnonzero((w > 0.0) & (head_fit >= alpha_hat)) if ids.size else ()
+                if len(fitting) == 0:
+                    new_idx = self._add_hypothesis(None, ev[t], ev[t + 1])
+                    new_alpha = 1.0
+                else:
+                    j = fitting[int(np.argmax(w[fitting]))]
+                    hbar = int(ids[j])
+                    conf = self._num[hbar, k] / self._den[hbar, k] if self._den[hbar, k] > 0 else 0.0
+                    older = t - int(self._length.data[hbar])
+                    if conf < saturation and older >= 0:
+                        new_idx = self._add_hypothesis(hbar, ev[older], ev[t + 1])
+                        new_alpha = float(alpha[j])
+            # confidence update (SPEC section 3) of every hypothesis that matched
+            for ell, a in enumerate(alphas):
+                nz = np.flatnonzero(a)
+                if nz.size:
+                    hid = self._levels[ell].ids.data[nz]
+                    an = a[nz]
+                    self._num[hid, k] += an * self._membership(self._head_s.data[hid], nxt_s)
+                    self._den[hid, k] += an
+            if new_idx >= 0:  # its own creation step: matched with α, head fits exactly
+                self._num[new_idx, k] += new_alpha
+                self._den[new_idx, k] += new_alpha
+        return LearningTrace(predictions=predictions, trust=trust,
+                             created=len(self) - n_before, context=context)
+
+    # ------------------------------------------------------------------ persistence
+    def _params(self) -> dict[str, Any]:
+        return {"alpha_hat": self.alpha_hat, "conjunction": self.conjunction,
+                "match_floor": self.match_floor, "saturation": self.saturation,
+                "selection": self.selection, "strategy": self.strategy}
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the library, its per-context statistics and parameters to one ``.npz`` file."""
+        n, k = len(self), len(self._contexts)
+        meta = {"params": self._params(), "contexts": list(self._contexts), "dim": self._dim,
+                "eps_given": self._eps_given.tolist()}
+        arrays = {}
+        if self._dim is not None:
+            arrays = {"parent": self._parent.view(), "cond": self._cond.view(),
+                      "head": self._head.view(), "num": self._num[:n, :k], "den": self._den[:n, :k]}
+        save_arrays(path, _FILE_KIND, _FILE_VERSION, meta, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "FuzzyPSL":
+        """Read a library written by :meth:`save`."""
+        from hpsl.errors import FileFormatError
+
+        meta, arrays = load_arrays(path, _FILE_KIND, (_FILE_VERSION,))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                lib = cls(meta["eps_given"], dim=meta["dim"], **meta["params"])
+            for name in meta["contexts"]:
+                lib.add_context(name)
+            if meta["dim"] is not None:
+                parent, cond, head = arrays["parent"], arrays["cond"], arrays["head"]
+                num, den = arrays["num"], arrays["den"]
+                n, k = parent.shape[0], len(meta["contexts"])
+                if cond.shape != (n, meta["dim"]) or head.shape != cond.shape or num.shape != (n, k) \
+                        or den.shape != (n, k):
+                    raise FileFormatError(f"{path}: array shapes are inconsistent")
+                for i in range(n):
+                    p = int(parent[i])
+                    if not -1 <= p < i:
+                        raise FileFormatError(f"{path}: hypothesis {i} has invalid parent {p}")
+                    lib._add_hypothesis(None if p < 0 else p, cond[i], head[i])
+                lib._num[:n, :k] = num
+                lib._den[:n, :k] = den
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, FileFormatError):
+                raise
+            raise FileFormatError(f"{path}: malformed FuzzyPSL file ({exc})") from exc
+        return lib
+
+    def __repr__(self) -> str:
+        return (f"FuzzyPSL(dim={self._dim}, hypotheses={len(self)}, contexts={self.contexts}, "
+                f"strategy={self.strategy!r}, conjunction={self.conjunction!r})")
+
+
+class _HypothesisView(Sequence):
+    """Lazy, read-only sequence of :class:`FuzzyHypothesis` records in creation order."""
+
+    def __init__(self, library: FuzzyPSL):
+        self._lib = library
+
+    def __len__(self) -> int:
+        return len(self._lib)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"hypothesis index {i} out of range for a library of {n}")
+        i = i % n
+        lib = self._lib
+        conds = []
+        j = i
+        while j >= 0:  # own condition is the oldest; walk up to the root (the newest)
+            conds.append(lib._cond.data[j])
+            j = int(lib._parent.data[j])
+        parent = int(lib._parent.data[i])
+        return FuzzyHypothesis(i, np.array(conds), lib._head.data[i].copy(),
+                               None if parent < 0 else parent, lib)
