@@ -1,0 +1,339 @@
+"""World descriptions as data: boxes (walls, furniture, objects), named regions, start poses.
+
+The same :class:`WorldDescription` builds both the pure-numpy
+:class:`hpsl.worlds.fake.FakeWorld` and the DART world (:mod:`hpsl.worlds.dart`). It is
+read from and written to JSON (format in ``docs/worlds.md``)::
+
+    {"format": "hpsl-world", "version": 1, "name": "corridor",
+     "bounds": [xmin, ymin, xmax, ymax],
+     "boxes":   [{"name": "wall_n", "kind": "wall", "center": [x, y],
+                  "size": [sx, sy, sz], "yaw": 0.0, "z": 0.0}],
+     "regions": [{"name": "2", "label": "kitchen", "min": [x0, y0], "max": [x1, y1]}],
+     "starts":  [{"name": "4", "pose": [x, y, theta]}]}
+
+Every field is checked on load; a bad description raises :class:`WorldDescriptionError`
+naming the offending entry and field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+import attrs
+import numpy as np
+
+from hpsl.errors import HpslError
+
+FORMAT = "hpsl-world"
+VERSION = 1
+BOX_KINDS = ("wall", "furniture", "object")
+
+
+class WorldDescriptionError(HpslError, ValueError):
+    """A world description is malformed; the message names the entry and field."""
+
+
+def _floats(value: Any, n: int, where: str, positive: bool = False) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != n:
+        raise WorldDescriptionError(f"{where} must be a list of {n} numbers, got {value!r}")
+    out = []
+    for x in value:
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(float(x)):
+            raise WorldDescriptionError(f"{where} must hold finite numbers, got {value!r}")
+        if positive and not float(x) > 0:
+            raise WorldDescriptionError(f"{where} must hold positive numbers, got {value!r}")
+        out.append(float(x))
+    return tuple(out)
+
+
+def _number(value: Any, where: str) -> float:
+    return _floats([value], 1, where)[0]
+
+
+def _name(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise WorldDescriptionError(f"{where} must be a non-empty string, got {value!r}")
+    return value
+
+
+def _check_keys(obj: Any, where: str, required: set[str], optional: set[str]) -> None:
+    if not isinstance(obj, dict):
+        raise WorldDescriptionError(f"{where} must be a JSON object, got {type(obj).__name__}")
+    missing = required - set(obj)
+    if missing:
+        raise WorldDescriptionError(f"{where} is missing {sorted(missing)}")
+    unknown = set(obj) - required - optional
+    if unknown:
+        raise WorldDescriptionError(
+            f"{where} has unknown field(s) {sorted(unknown)}; allowed: {sorted(required | optional)}")
+
+
+@attrs.frozen
+class Box:
+    """A box standing in the world: a wall, a piece of furniture or a movable object.
+
+    Parameters
+    ----------
+    name
+        Unique within the world.
+    center
+        ``(x, y)`` of the footprint's centre, metres.
+    size
+        ``(sx, sy, sz)``: extent along the box's own x and y axes and its height.
+    yaw
+        Rotation about the vertical axis, radians.
+    z
+        Height of the box's bottom above the floor.
+    kind
+        ``"wall"``, ``"furniture"`` or ``"object"`` (for drawing and for the teacher;
+        all three are solid).
+    """
+
+    name: str
+    center: tuple[float, float]
+    size: tuple[float, float, float]
+    yaw: float = 0.0
+    z: float = 0.0
+    kind: str = "wall"
+
+    @classmethod
+    def from_json(cls, obj: Any, where: str = "box") -> "Box":
+        _check_keys(obj, where, {"name", "center", "size"}, {"yaw", "z", "kind"})
+        kind = obj.get("kind", "wall")
+        if kind not in BOX_KINDS:
+            raise WorldDescriptionError(f"{where}.kind must be one of {BOX_KINDS}, got {kind!r}")
+        z = _number(obj.get("z", 0.0), f"{where}.z")
+        if z < 0:
+            raise WorldDescriptionError(f"{where}.z must be >= 0 (above the floor), got {z}")
+        return cls(name=_name(obj["name"], f"{where}.name"),
+                   center=_floats(obj["center"], 2, f"{where}.center"),
+                   size=_floats(obj["size"], 3, f"{where}.size", positive=True),
+                   yaw=_number(obj.get("yaw", 0.0), f"{where}.yaw"), z=z, kind=kind)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "kind": self.kind, "center": list(self.center),
+                "size": list(self.size), "yaw": self.yaw, "z": self.z}
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point ``(x, y)`` lies inside the footprint."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx, dy = x - self.center[0], y - self.center[1]
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        return abs(lx) <= self.size[0] / 2 and abs(ly) <= self.size[1] / 2
+
+
+def wall(name: str, start: tuple[float, float], end: tuple[float, float],
+         thickness: float = 0.1, height: float = 2.0, kind: str = "wall") -> Box:
+    """A box along the segment ``start``–``end`` (extended by half the thickness at each
+    end, so walls meeting at a corner close it)."""
+    (x0, y0), (x1, y1) = start, end
+    length = math.hypot(x1 - x0, y1 - y0)
+    if length == 0:
+        raise WorldDescriptionError(f"wall {name!r} has zero length")
+    return Box(name=name, center=((x0 + x1) / 2, (y0 + y1) / 2),
+               size=(length + thickness, thickness, height),
+               yaw=math.atan2(y1 - y0, x1 - x0), kind=kind)
+
+
+@attrs.frozen
+class Region:
+    """A named axis-aligned area of the floor (Paper VII's numbered areas)."""
+
+    name: str
+    min: tuple[float, float]
+    max: tuple[float, float]
+    label: str = ""
+
+    @classmethod
+    def from_json(cls, obj: Any, where: str = "region") -> "Region":
+        _check_keys(obj, where, {"name", "min", "max"}, {"label"})
+        lo = _floats(obj["min"], 2, f"{where}.min")
+        hi = _floats(obj["max"], 2, f"{where}.max")
+        if not (lo[0] < hi[0] and lo[1] < hi[1]):
+            raise WorldDescriptionError(f"{where}: min {list(lo)} must be below max {list(hi)}")
+        label = obj.get("label", "")
+        if not isinstance(label, str):
+            raise WorldDescriptionError(f"{where}.label must be a string, got {label!r}")
+        return cls(name=_name(obj["name"], f"{where}.name"), min=lo, max=hi, label=label)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "label": self.label, "min": list(self.min),
+                "max": list(self.max)}
+
+    @property
+    def center(self) -> tuple[float, float]:
+        return ((self.min[0] + self.max[0]) / 2, (self.min[1] + self.max[1]) / 2)
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.min[0] <= x <= self.max[0] and self.min[1] <= y <= self.max[1]
+
+
+@attrs.frozen
+class StartPose:
+    """A named start pose ``(x, y, theta)``."""
+
+    name: str
+    pose: tuple[float, float, float]
+
+    @classmethod
+    def from_json(cls, obj: Any, where: str = "start") -> "StartPose":
+        _check_keys(obj, where, {"name", "pose"}, set())
+        return cls(name=_name(obj["name"], f"{where}.name"),
+                   pose=_floats(obj["pose"], 3, f"{where}.pose"))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "pose": list(self.pose)}
+
+
+def _unique(items: Iterable[Any], what: str) -> None:
+    seen: set[str] = set()
+    for item in items:
+        if item.name in seen:
+            raise WorldDescriptionError(f"two {what} are named {item.name!r}")
+        seen.add(item.name)
+
+
+@attrs.frozen
+class WorldDescription:
+    """A world as data: boxes, named regions and start poses inside ``bounds``.
+
+    ``bounds`` is the floor ``(xmin, ymin, xmax, ymax)``: route planning stays inside
+    it, and every region and start must lie in it. Construct directly, with
+    :meth:`from_json` (a parsed JSON object) or :meth:`load` (a JSON file).
+    """
+
+    name: str
+    bounds: tuple[float, float, float, float]
+    boxes: tuple[Box, ...] = attrs.field(converter=tuple, default=())
+    regions: tuple[Region, ...] = attrs.field(converter=tuple, default=())
+    starts: tuple[StartPose, ...] = attrs.field(converter=tuple, default=())
+
+    def __attrs_post_init__(self) -> None:
+        x0, y0, x1, y1 = self.bounds
+        if not (x0 < x1 and y0 < y1):
+            raise WorldDescriptionError(f"world {self.name!r}: bounds {list(self.bounds)} "
+                                        "must be [xmin, ymin, xmax, ymax] with min < max")
+        _unique(self.boxes, "boxes")
+        _unique(self.regions, "regions")
+        _unique(self.starts, "starts")
+        for r in self.regions:
+            if r.min[0] < x0 or r.min[1] < y0 or r.max[0] > x1 or r.max[1] > y1:
+                raise WorldDescriptionError(f"region {r.name!r} lies outside the bounds "
+                                            f"{list(self.bounds)}")
+        for s in self.starts:
+            x, y, _ = s.pose
+            if not (x0 <= x <= x1 and y0 <= y <= y1):
+                raise WorldDescriptionError(f"start {s.name!r} at ({x}, {y}) lies outside the "
+                                            f"bounds {list(self.bounds)}")
+            for b in self.boxes:
+                if b.contains(x, y):
+                    raise WorldDescriptionError(f"start {s.name!r} at ({x}, {y}) lies inside "
+                                                f"box {b.name!r}")
+
+    # -- look-ups ---------------------------------------------------------------------
+    def region(self, name: str) -> Region:
+        """The region called ``name``; ``KeyError`` listing the known ones otherwise."""
+        for r in self.regions:
+            if r.name == name:
+                return r
+        raise KeyError(f"world {self.name!r} has no region {name!r}; "
+                       f"known: {[r.name for r in self.regions]}")
+
+    def start(self, name: str) -> StartPose:
+        """The start pose called ``name``; ``KeyError`` listing the known ones otherwise."""
+        for s in self.starts:
+            if s.name == name:
+                return s
+        raise KeyError(f"world {self.name!r} has no start {name!r}; "
+                       f"known: {[s.name for s in self.starts]}")
+
+    def region_at(self, x: float, y: float) -> str | None:
+        """Name of the first region containing ``(x, y)``, or ``None``."""
+        for r in self.regions:
+            if r.contains(x, y):
+                return r.name
+        return None
+
+    def resolve_start(self, start: Any) -> np.ndarray:
+        """A start given as a start name, a region name (its centre, heading 0), a pose
+        ``(x, y, theta)``, or ``None`` (the first start) as a pose array."""
+        if start is None:
+            if not self.starts:
+                raise WorldDescriptionError(f"world {self.name!r} has no start poses; "
+                                            "pass start=(x, y, theta)")
+            return np.array(self.starts[0].pose, dtype=float)
+        if isinstance(start, str):
+            if any(s.name == start for s in self.starts):
+                return np.array(self.start(start).pose, dtype=float)
+            if any(r.name == start for r in self.regions):
+                cx, cy = self.region(start).center
+                return np.array([cx, cy, 0.0])
+            raise KeyError(f"world {self.name!r} has no start or region {start!r}; starts: "
+                           f"{[s.name for s in self.starts]}, regions: "
+                           f"{[r.name for r in self.regions]}")
+        pose = np.asarray(start, dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            raise ValueError(f"a start pose must be (x, y, theta) finite, got {start!r}")
+        return pose
+
+    def with_boxes(self, extra: Iterable[Box]) -> "WorldDescription":
+        """A copy with ``extra`` boxes added (e.g. objects the teacher placed)."""
+        return attrs.evolve(self, boxes=self.boxes + tuple(extra))
+
+    # -- JSON -------------------------------------------------------------------------
+    @classmethod
+    def from_json(cls, obj: Any) -> "WorldDescription":
+        """Validate and build a description from a parsed JSON object."""
+        _check_keys(obj, "world", {"format", "version", "name", "bounds"},
+                    {"boxes", "regions", "starts"})
+        if obj["format"] != FORMAT:
+            raise WorldDescriptionError(f"world.format must be {FORMAT!r}, got {obj['format']!r}")
+        if obj["version"] != VERSION:
+            raise WorldDescriptionError(f"world.version {obj['version']!r} is not supported "
+                                        f"(supported: {VERSION})")
+        lists = {}
+        for key in ("boxes", "regions", "starts"):
+            value = obj.get(key, [])
+            if not isinstance(value, list):
+                raise WorldDescriptionError(f"world.{key} must be a list, got "
+                                            f"{type(value).__name__}")
+            lists[key] = value
+        name = _name(obj["name"], "world.name")
+        return cls(
+            name=name, bounds=_floats(obj["bounds"], 4, "world.bounds"),
+            boxes=[Box.from_json(b, f"boxes[{i}]") for i, b in enumerate(lists["boxes"])],
+            regions=[Region.from_json(r, f"regions[{i}]") for i, r in enumerate(lists["regions"])],
+            starts=[StartPose.from_json(s, f"starts[{i}]") for i, s in enumerate(lists["starts"])])
+
+    def to_json(self) -> dict[str, Any]:
+        return {"format": FORMAT, "version": VERSION, "name": self.name,
+                "bounds": list(self.bounds), "boxes": [b.to_json() for b in self.boxes],
+                "regions": [r.to_json() for r in self.regions],
+                "starts": [s.to_json() for s in self.starts]}
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "WorldDescription":
+        """Read and validate a JSON world file."""
+        path = Path(path)
+        try:
+            obj = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise WorldDescriptionError(f"{path} is not valid JSON: {exc}") from exc
+        try:
+            return cls.from_json(obj)
+        except WorldDescriptionError as exc:
+            raise WorldDescriptionError(f"{path}: {exc}") from exc
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the description as JSON (atomically: temporary file, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(json.dumps(self.to_json(), indent=1), encoding="utf-8")
+        os.replace(tmp, path)
+        return path
