@@ -291,7 +291,10 @@ class FuzzyPSL:
 
     # ------------------------------------------------------------------ input checks
     def _check_events(self, events, what: str, min_rows: int = 1) -> np.ndarray:
-        arr = np.asarray(events, dtype=np.float64) if not isinstance(events, np.ndarray) else events
+        try:
+            arr = np.asarray(events)
+        except ValueError as exc:  # ragged rows
+            raise ValueError(f"{what} must be a 2-D array (T, D): {exc}") from None
         if arr.dtype.kind not in "fiub":
             raise TypeError(f"{what} must be numeric, got dtype {arr.dtype}")
         arr = np.asarray(arr, dtype=np.float64)
