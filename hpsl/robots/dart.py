@@ -1,0 +1,84 @@
+"""The DART body of a :class:`~hpsl.robots.RangeRobot`: a cylinder on a planar joint.
+
+Imports dartpy when a body is built, never at package import time.
+
+Facts this relies on (checked with dartpy 6.20): a :class:`PlanarJoint` in the XY plane
+whose actuator is ``SERVO`` tracks commanded joint velocities with bounded force, so a
+Bullet-detected contact with a wall stops it (a ``VELOCITY`` actuator would drive
+through walls); the joint's translational velocities are in the parent (world) frame,
+so the commanded forward speed must be rotated by the current heading every physics
+step; ``World.reset()`` does not reset skeleton state, so placing the robot sets its
+positions, velocities and commands explicitly.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from hpsl.errors import require
+from hpsl.robots.base import RangeRobot
+
+#: Servo force limit as a multiple of the robot's weight-free "mass x acceleration":
+#: high enough to reach any commanded speed within one 0.01 s physics step.
+_ACCELERATION = 30.0       # m/s^2
+_ANGULAR_ACCELERATION = 60.0  # rad/s^2
+
+
+def _dart() -> Any:
+    return require("dartpy", "dartpy", "simulating robots in DART")
+
+
+def build_robot_skeleton(robot: RangeRobot) -> Any:
+    """A dartpy Skeleton named ``robot.name``: one cylinder body on a SERVO planar joint.
+
+    The body's origin is the robot's centre on the floor; the cylinder stands on it.
+    """
+    dart = _dart()
+    skel = dart.dynamics.Skeleton(robot.name)
+    joint, body = skel.createPlanarJointAndBodyNodePair()
+    joint.setXYPlane()
+    joint.setName(f"{robot.name}_base")
+    body.setName(f"{robot.name}_body")
+    shape = dart.dynamics.CylinderShape(robot.radius, robot.height)
+    node = body.createShapeNode(shape)
+    node.createVisualAspect()
+    node.createCollisionAspect()
+    node.createDynamicsAspect()
+    lift = dart.math.Isometry3()
+    lift.set_translation([0.0, 0.0, robot.height / 2])
+    node.setRelativeTransform(lift)
+    inertia = dart.dynamics.Inertia()
+    inertia.setMass(robot.mass)
+    inertia.setLocalCOM([0.0, 0.0, robot.height / 2])
+    inertia.setMoment(shape.computeInertia(robot.mass))
+    body.setInertia(inertia)
+    joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
+    izz = robot.mass * robot.radius ** 2 / 2
+    for dof, limit in enumerate((robot.mass * _ACCELERATION, robot.mass * _ACCELERATION,
+                                 izz * _ANGULAR_ACCELERATION)):
+        joint.setForceUpperLimit(dof, limit)
+        joint.setForceLowerLimit(dof, -limit)
+    return skel
+
+
+def place(skel: Any, pose: np.ndarray) -> None:
+    """Teleport the robot to ``pose = (x, y, theta)`` at rest."""
+    skel.setPositions(np.asarray(pose, dtype=float))
+    skel.setVelocities(np.zeros(3))
+    skel.resetCommands()
+
+
+def command_unicycle(skel: Any, v: float, omega: float) -> None:
+    """Command forward speed ``v`` and turn rate ``omega`` at the current heading.
+
+    The planar joint's translational velocities are in the world frame, so the body
+    speed is rotated by the heading; call this before every physics step.
+    """
+    theta = skel.getPosition(2)
+    joint = skel.getJoint(0)
+    joint.setCommand(0, v * math.cos(theta))
+    joint.setCommand(1, v * math.sin(theta))
+    joint.setCommand(2, omega)

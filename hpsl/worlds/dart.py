@@ -1,0 +1,166 @@
+"""World descriptions built in DART, and the DART-backed :class:`DartWorld` environment.
+
+dartpy is imported here only (through :func:`hpsl.errors.require`), when a world is
+built. Every box of a :class:`~hpsl.worlds.description.WorldDescription` becomes a static
+(welded) skeleton named ``box:<name>``; collisions use the Bullet detector, which stops a
+SERVO-driven robot at walls; sensor rays are cast with ``CollisionGroup.raycast`` against
+a group holding only the static shapes and placed objects, so the robot never sees its
+own body.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hpsl.errors import require
+from hpsl.robots import dart as robot_dart
+from hpsl.robots.base import RangeRobot
+from hpsl.robots.kompai import KompaiLike
+from hpsl.worlds._env import SimulatedRobot
+from hpsl.worlds.description import Box, WorldDescription
+
+#: Physics step: 0.01 s keeps wall contacts tight at the robots' speeds.
+TIME_STEP = 0.01
+BOX_PREFIX = "box:"
+
+
+def _dart() -> Any:
+    return require("dartpy", "dartpy", "building worlds in DART")
+
+
+def box_skeleton(box: Box) -> Any:
+    """A static dartpy Skeleton (a box welded to the world) for ``box``."""
+    dart = _dart()
+    skel = dart.dynamics.Skeleton(BOX_PREFIX + box.name)
+    joint, body = skel.createWeldJointAndBodyNodePair()
+    body.setName(box.name)
+    node = body.createShapeNode(dart.dynamics.BoxShape(list(box.size)))
+    node.createVisualAspect()
+    node.createCollisionAspect()
+    node.createDynamicsAspect()
+    node.getVisualAspect().setColor(_COLORS.get(box.kind, [0.6, 0.6, 0.6]))
+    joint.setTransformFromParentBodyNode(_box_transform(box))
+    skel.setMobile(False)
+    return skel
+
+
+_COLORS = {"wall": [0.75, 0.75, 0.7], "furniture": [0.55, 0.4, 0.25], "object": [0.8, 0.3, 0.2]}
+
+
+def _box_transform(box: Box) -> Any:
+    dart = _dart()
+    tf = dart.math.Isometry3()
+    tf.set_translation([box.center[0], box.center[1], box.z + box.size[2] / 2])
+    tf.set_rotation(dart.math.eulerXYZToMatrix([0.0, 0.0, box.yaw]))
+    return tf
+
+
+def build_world(description: WorldDescription, time_step: float = TIME_STEP) -> Any:
+    """A dartpy World with every box of ``description`` and the Bullet collision detector."""
+    if not isinstance(description, WorldDescription):
+        raise TypeError(f"description must be a WorldDescription, got "
+                        f"{type(description).__name__}")
+    dart = _dart()
+    world = dart.simulation.World(description.name)
+    world.setTimeStep(time_step)
+    world.setGravity([0.0, 0.0, -9.81])
+    world.getConstraintSolver().setCollisionDetector(dart.collision.BulletCollisionDetector())
+    for box in description.boxes:
+        world.addSkeleton(box_skeleton(box))
+    return world
+
+
+class DartWorld(SimulatedRobot):
+    """A robot simulated in DART in the world a description gives.
+
+    Each control period (``robot.dt``) runs ``robot.dt / time_step`` physics steps; the
+    forward-speed command is re-rotated into the world frame before each. :attr:`bumped`
+    is True when the robot's body was in contact with a box during the period.
+
+    Parameters
+    ----------
+    description
+        The world.
+    robot
+        The robot description (default :class:`~hpsl.robots.KompaiLike`).
+    seed
+        Seeds the sensor noise.
+    time_step
+        Physics step in seconds; the control period must be a whole multiple of it.
+    start
+        Where the first :meth:`reset` puts the robot.
+    """
+
+    def __init__(self, description: WorldDescription, robot: RangeRobot | None = None,
+                 seed: int | None = None, time_step: float = TIME_STEP, start=None) -> None:
+        super().__init__(description, robot if robot is not None else KompaiLike(), seed)
+        ratio = self.dt / time_step
+        if not time_step > 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"the control period {self.dt} s must be a whole multiple of the "
+                             f"physics step {time_step} s")
+        self.substeps = int(round(ratio))
+        dart = _dart()
+        self.world = build_world(description, time_step)
+        self.skeleton = robot_dart.build_robot_skeleton(self.robot)
+        self.world.addSkeleton(self.skeleton)
+        self._body = self.skeleton.getBodyNode(0)
+        detector = self.world.getConstraintSolver().getCollisionDetector()
+        self._rays = detector.createCollisionGroup()
+        for box in description.boxes:
+            self._rays.addShapeFramesOf(self.world.getSkeleton(BOX_PREFIX + box.name))
+        self._object_skeletons: dict[str, Any] = {}
+        self._ray_option = dart.collision.RaycastOption()
+        self._ray_option.mSortByClosest = False
+        self._new_result = dart.collision.RaycastResult
+        self.reset(start=start)
+
+    # -- physics --------------------------------------------------------------------------
+    def _place(self, pose: np.ndarray) -> None:
+        robot_dart.place(self.skeleton, pose)
+
+    def _read_pose(self) -> np.ndarray:
+        return self.skeleton.getPositions()
+
+    def _advance(self, v: float, omega: float) -> bool:
+        bumped = False
+        for _ in range(self.substeps):
+            robot_dart.command_unicycle(self.skeleton, v, omega)
+            self.world.step()
+            if not bumped and self.world.getLastCollisionResult().getNumContacts() > 0:
+                bumped = self._body in self.world.getLastCollisionResult().getCollidingBodyNodes()
+        return bumped
+
+    def _cast(self, pose: np.ndarray) -> np.ndarray:
+        z = self.robot.sensor_height
+        reach = self.robot.ray_reach
+        x, y = float(pose[0]), float(pose[1])
+        angles = self.world_angles(pose)
+        ends_x = x + reach * np.cos(angles)
+        ends_y = y + reach * np.sin(angles)
+        out = np.full(angles.shape, np.inf)
+        origin = [x, y, z]
+        for i in range(len(angles)):
+            result = self._new_result()
+            if self._rays.raycast(origin, [ends_x[i], ends_y[i], z], self._ray_option, result):
+                out[i] = result.mRayHits[0].mFraction * reach
+        return out
+
+    # -- objects ---------------------------------------------------------------------------
+    def _objects_changed(self) -> None:
+        wanted = {b.name: b for b in self.objects}
+        for name in list(self._object_skeletons):
+            if name not in wanted:
+                skel = self._object_skeletons.pop(name)
+                self._rays.removeShapeFramesOf(skel)
+                self.world.removeSkeleton(skel)
+        for name, box in wanted.items():
+            skel = self._object_skeletons.get(name)
+            if skel is not None:
+                self._rays.removeShapeFramesOf(skel)
+                self.world.removeSkeleton(skel)
+            skel = box_skeleton(box)
+            self.world.addSkeleton(skel)
+            self._rays.addShapeFramesOf(skel)
+            self._object_skeletons[name] = skel
