@@ -10,6 +10,7 @@ two columns (numerator, denominator) per context of one array.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import warnings
@@ -54,14 +55,73 @@ class _Rows:
 
 
 class _Level:
-    """All hypotheses of one body length, with contiguous arrays for vectorised matching."""
+    """All hypotheses of one body length, with contiguous arrays for vectorised matching.
 
-    __slots__ = ("ids", "cond", "parent_pos")
+    A large level also keeps a grid index over a few well-spread dimensions of its
+    (scaled) condition centers: under the ``min`` or ``product`` conjunction a condition
+    can only match an event within distance ``1 - match_floor`` in *every* dimension, so
+    only the grid cells around the event need evaluating. The index is rebuilt (and its
+    dimensions re-chosen) each time the level doubles, so inserts stay amortised O(1).
+    """
+
+    __slots__ = ("ids", "cond", "parent_pos", "grid", "key_dims", "rebuild_at")
+
+    INDEX_FROM = 512      # rows before a level is indexed
+    KEY_DIMS = 3          # dimensions in the grid key
 
     def __init__(self, dim: int):
         self.ids = _Rows(None, np.int64)          # hypothesis index
         self.cond = _Rows(dim)                    # scaled center of the level's own (oldest) condition
         self.parent_pos = _Rows(None, np.int64)   # position of the parent in the level above
+        self.grid: dict[tuple, list[int]] | None = None
+        self.key_dims: np.ndarray | None = None
+        self.rebuild_at = self.INDEX_FROM
+
+    def appended(self, pos: int) -> None:
+        """Keep the grid up to date after row ``pos`` was appended."""
+        if self.grid is not None:
+            key = tuple(np.floor(self.cond.data[pos, self.key_dims]).astype(np.int64).tolist())
+            self.grid.setdefault(key, []).append(pos)
+        if self.ids.n >= self.rebuild_at:
+            self._rebuild()
+
+    def _rebuild(self) -> None:
+        cond = self.cond.view()
+        spread = cond.std(axis=0)
+        dims: list[int] = []
+        corr = np.corrcoef(cond, rowvar=False) if cond.shape[1] > 1 else np.ones((1, 1))
+        corr = np.nan_to_num(np.abs(np.atleast_2d(corr)))
+        score = spread.copy()
+        for _ in range(min(self.KEY_DIMS, cond.shape[1])):
+            j = int(np.argmax(score))
+            if score[j] <= 0.5:  # a dimension narrower than a cone prunes nothing
+                break
+            dims.append(j)
+            score = score * (1.0 - corr[j])  # prefer dimensions unlike the chosen ones
+            score[dims] = -1.0
+        self.rebuild_at = 2 * self.ids.n
+        if not dims:
+            self.grid, self.key_dims = None, None
+            return
+        self.key_dims = np.array(dims)
+        keys = np.floor(cond[:, self.key_dims]).astype(np.int64)
+        grid: dict[tuple, list[int]] = {}
+        for pos, key in enumerate(map(tuple, keys.tolist())):
+            grid.setdefault(key, []).append(pos)
+        self.grid = grid
+
+    def candidates(self, e_s: np.ndarray, reach: float) -> np.ndarray | None:
+        """Rows that can lie within ``reach`` of ``e_s`` in every key dimension (None: no index)."""
+        if self.grid is None:
+            return None
+        lo = np.floor(e_s[self.key_dims] - reach).astype(np.int64).tolist()
+        hi = np.floor(e_s[self.key_dims] + reach).astype(np.int64).tolist()
+        get = self.grid.get
+        found = [rows for key in itertools.product(*(range(a, b + 1) for a, b in zip(lo, hi)))
+                 if (rows := get(key)) is not None]
+        if not found:
+            return np.zeros(0, np.int64)
+        return np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64)
 
 
 @attrs.frozen(eq=False)
@@ -183,6 +243,9 @@ class FuzzyPSL:
         self.saturation = float(saturation)
         self.selection = selection
         self.strategy = strategy
+        # how far (scaled) a condition can be from an event in any one dimension and still
+        # match: only bounded for min/product, which is what lets the root grid prune
+        self._reach = 1.0 - self.match_floor if conjunction in ("min", "product") else None
         self._eps_given = eps_arr
         self._dim: int | None = None
         self._contexts: list[str] = []
@@ -287,6 +350,7 @@ class FuzzyPSL:
         self._cond.append(cond)
         self._head.append(head)
         self._head_s.append(head * self._inv_eps)
+        level.appended(pos)
         return idx
 
     # ------------------------------------------------------------------ input checks
@@ -364,7 +428,14 @@ class FuzzyPSL:
         if not levels:
             return []
         first = levels[0]
-        a = self._membership(first.cond.view(), hist_s[newest])
+        e_s = hist_s[newest]
+        cand = first.candidates(e_s, self._reach) if self._reach is not None else None
+        if cand is None:
+            a = self._membership(first.cond.view(), e_s)
+        else:
+            a = np.zeros(first.ids.n)
+            if cand.size:
+                a[cand] = self._membership(first.cond.data[cand], e_s)
         alphas = [a]
         depth = min(len(levels), newest + 1)
         for ell in range(1, depth):

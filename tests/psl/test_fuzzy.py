@@ -309,3 +309,22 @@ def test_trace_coverage_and_errors():
     assert trace.coverage == pytest.approx(8 / 11)
     err = trace.errors(symbols("abccabccabcc"), 0.5)
     assert np.isnan(err[0]) and err[-1] == 0.0
+
+
+@pytest.mark.parametrize("conjunction, floor", [("min", 0.0), ("min", 0.3), ("product", 0.0)])
+def test_root_grid_index_gives_exactly_the_full_scan(conjunction, floor):
+    rng = np.random.default_rng(3)
+    walk = np.cumsum(rng.normal(0, 0.3, size=(3000, 4)), axis=0)
+    psl = FuzzyPSL([0.5, 0.5, 0.5, 0.5], alpha_hat=0.9, conjunction=conjunction, match_floor=floor)
+    psl.learn(walk, context="walk")
+    roots = psl._levels[0]
+    assert roots.grid is not None and roots.ids.n > 512
+    for t in range(0, 3000, 37):
+        hist_s = walk[: t + 1] * psl._inv_eps
+        indexed = psl._match(hist_s, t)
+        psl._reach, saved = None, psl._reach   # force the full scan
+        full = psl._match(hist_s, t)
+        psl._reach = saved
+        assert len(indexed) == len(full)
+        for a, b in zip(indexed, full):
+            np.testing.assert_array_equal(a, b)
