@@ -1,0 +1,208 @@
+"""Layer 2: the Bayesian context layer (SPEC section 4, Paper VII eq. 11).
+
+Reads the bottom-up per-context matches ``Ê^C_t(e_t)`` of the observation layer
+and turns them into the responsibility ``λ_t`` with
+:func:`hpsl.psl.bayes_responsibility`. ``λ_t`` is published on
+``<name>/responsibility``; the observation layer reads it one tick late as the
+prior of its next prediction (top-down), and a layer above reads it as evidence
+(bottom-up).
+
+When a layer above publishes a prior of its own (a responsibility predictor), the
+prior of the Bayesian update is the mixture ``(1 - w) λ_{t-1} + w π_above`` with
+``w = top_down``.
+
+:class:`ContextLayerBase` holds what every context layer shares (the wiring to the
+layers below and above, the context names learned from the demonstrations, the
+running ``λ``); :mod:`hpsl.layers.psl_context` builds the PSL context layer on it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import attrs
+import numpy as np
+
+from hpsl.bus import Input, Topic, delayed
+from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, labels_in_order
+from hpsl.layers.messages import ContextMatch, Responsibility
+
+__all__ = ["BayesianContextLayer", "ContextLayerBase", "ContextParams", "ContextState"]
+
+
+def _unit(name: str):
+    def check(_inst: Any, _attr: Any, value: float) -> None:
+        if not (0.0 <= value <= 1.0):
+            raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
+    return check
+
+
+def _positive(_inst: Any, attr: Any, value: float) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{attr.name} must be finite and > 0, got {value!r}")
+
+
+@attrs.frozen
+class ContextParams:
+    """Parameters of the Bayesian context layer.
+
+    Attributes
+    ----------
+    sigma2
+        ``σ²`` of the likelihood ``exp(-(1 - Ê^C(e))² / (2σ²))`` (5 in Paper VII).
+    floor
+        Smallest share any context keeps, so that it can recover.
+    top_down
+        Weight ``w`` of the prior from the layer above in the mixture with ``λ_{t-1}``.
+    """
+
+    sigma2: float = attrs.field(default=5.0, validator=_positive)
+    floor: float = attrs.field(default=1e-3, validator=_unit("floor"))
+    top_down: float = attrs.field(default=0.5, validator=_unit("top_down"))
+
+
+class ContextState(LayerState):
+    """Context names (learned from the demonstrations' labels) and ``λ`` (running)."""
+
+    def __init__(self, seed: int | None = None):
+        super().__init__(seed)
+        self.contexts: tuple[str, ...] = ()
+        self._clear_running()
+
+    def _clear_running(self) -> None:
+        k = len(self.contexts)
+        self.lam = np.full(k, 1.0 / k) if k else np.zeros(0)
+
+    def _snapshot(self) -> dict[str, Any]:
+        return {"contexts": self.contexts, "lam": self.lam.copy()}
+
+
+def _normalised(p: np.ndarray) -> np.ndarray:
+    total = float(p.sum())
+    return p / total if total > 0 else np.full(len(p), 1.0 / len(p))
+
+
+class ContextLayerBase(LayerBase):
+    """Wiring and ``λ`` bookkeeping shared by the context layers.
+
+    Parameters
+    ----------
+    params
+        The layer's frozen parameter record.
+    name
+        Node name; the output topic is ``<name>/responsibility``.
+    period
+        Ticks between runs; a multiple of the period of the layer below.
+    below
+        The topic of the layer below: a :class:`ContextMatch` topic (directly over
+        the observation layer) or a :class:`Responsibility` topic (over another
+        context layer). Set by :class:`hpsl.stack.Stack` when composing.
+    above
+        The :class:`Responsibility` topic of the layer above (read one tick late), or ``None``.
+    """
+
+    default_name = "context"
+    accepts_responsibility = False
+
+    def __init__(self, params: Any = None, *, name: str | None = None, period: int = 1,
+                 below: Topic | None = None, above: Topic | None = None):
+        super().__init__(params, name=name, period=period)
+        self.below = below
+        self.above = above
+
+    @property
+    def up_topic(self) -> Topic:
+        return Topic(f"{self.name}/responsibility", Responsibility)
+
+    @property
+    def down_topic(self) -> Topic:
+        return self.up_topic
+
+    def connect(self, below: Topic | None, above: Topic | None) -> "ContextLayerBase":
+        """A copy wired to the layer ``below`` (its up topic) and ``above`` (its down topic)."""
+        if below is None:
+            raise ValueError(f"{self.name!r}: a context layer needs a layer below it")
+        if below.message_type is Responsibility and not self.accepts_responsibility:
+            raise TypeError(
+                f"{self.name!r} ({type(self).__name__}) reads per-context matches and must sit directly "
+                f"over the observation layer; put a PSLContextLayer over {below.name!r} instead"
+            )
+        clone = self.renamed(self.name)
+        clone.below, clone.above = below, above
+        return clone
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        if self.below is None:
+            raise ValueError(f"{self.name!r} is not connected to a layer below (use Stack or connect())")
+        ins = [Input(self.below)]
+        if self.above is not None:
+            ins.append(delayed(self.above))
+        return tuple(ins)
+
+    @property
+    def outputs(self) -> tuple[Topic, ...]:
+        return (self.up_topic,)
+
+    def new_state(self, seed: int | None = None) -> ContextState:
+        return ContextState(seed)
+
+    def train(self, state: ContextState, demonstrations: Sequence[Any]) -> None:
+        """Take the context names from the demonstrations' labels (first appearance order)."""
+        names = labels_in_order(demonstrations)
+        extra = [s for d in demonstrations for s in (getattr(d, "step_labels", None) or ()) if s not in names]
+        state.contexts = tuple(dict.fromkeys((*names, *extra)))
+        state.trained = True
+        state.reset()
+
+    # -- helpers for subclasses
+    def _aligned(self, state: ContextState, contexts: Sequence[str], values: np.ndarray, what: str) -> np.ndarray:
+        out = np.zeros(len(state.contexts))
+        index = {c: i for i, c in enumerate(state.contexts)}
+        for c, v in zip(contexts, values):
+            if c not in index:
+                raise KeyError(f"{self.name!r}: {what} names context {c!r}, unknown here (known: {state.contexts})")
+            out[index[c]] = v
+        return out
+
+    def _with_top_down(self, state: ContextState, base: np.ndarray, inputs: Inputs) -> np.ndarray:
+        """Mix ``base`` with the prior from the layer above, when there is one."""
+        msg = inputs.get(self.above.name) if self.above is not None else None
+        if msg is None:
+            return base
+        pi = _normalised(self._aligned(state, msg.contexts, msg.lam, f"the prior on {self.above.name!r}"))
+        w = self.params.top_down
+        return (1.0 - w) * base + w * pi
+
+    def _publish(self, state: ContextState, tick: int, predicted_next: str | None = None) -> Outputs:
+        dominant = state.contexts[int(np.argmax(state.lam))] if len(state.contexts) else ""
+        return {self.up_topic.name: Responsibility(
+            tick=tick, source=self.name, contexts=state.contexts, lam=state.lam,
+            dominant=dominant, predicted_next=predicted_next)}
+
+    def _bayes(self, state: ContextState, prior: np.ndarray, msg: ContextMatch) -> np.ndarray:
+        from hpsl.psl import bayes_responsibility
+
+        match = self._aligned(state, msg.contexts, msg.match, f"the match on {self.below.name!r}")
+        return bayes_responsibility(prior, match, sigma2=self.params.sigma2, floor=self.params.floor)
+
+    def _check_ready(self, state: ContextState) -> None:
+        if not state.trained or not state.contexts:
+            raise ValueError(f"{self.name!r} has no contexts; train the stack on labelled demonstrations first")
+
+
+class BayesianContextLayer(ContextLayerBase):
+    """Responsibility ``λ_t`` from the bottom-up matches by Bayes' rule (SPEC section 4)."""
+
+    default_name = "context"
+    params_type = ContextParams
+
+    def step(self, state: ContextState, tick: int, inputs: Inputs) -> Outputs:
+        self._check_ready(state)
+        prior = self._with_top_down(state, state.lam, inputs)
+        msg = inputs[self.below.name]
+        if msg is not None:
+            state.lam = self._bayes(state, prior, msg)
+        else:
+            state.lam = _normalised(prior)
+        return self._publish(state, tick)

@@ -1,0 +1,347 @@
+"""Layer 1: a PSL library over sensory-motor events (SPEC section 5).
+
+Per tick the layer reads the observed event ``e_t`` and the responsibility prior
+``λ_{t-1}`` published by the context layer above (a delayed input: it is what
+that layer concluded at the end of the previous tick). It publishes
+
+* ``<name>/match`` (:class:`ContextMatch`, bottom-up): for every context ``C`` the
+  membership ``Ê^C_{t-1}(e_t)`` of the observed event in the prediction that
+  context alone made one tick earlier;
+* ``<name>/prediction`` (:class:`EventPrediction`): ``ê_{t+1}`` under ``λ_{t-1}``,
+  its trust, the error of the previous prediction and the library size.
+
+The learner is fuzzy PSL by default (one shared library, one context per
+demonstrated behavior, the per-context predictions from one matching pass) or
+discrete PSL (``learner="discrete"``: events are quantised to integer cells of
+width ``eps`` per dimension and one library is kept per context; a context
+matches 1 when it predicted the observed cell, else 0).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any, Sequence
+
+import attrs
+import numpy as np
+
+from hpsl.bus import Input, Topic, delayed
+from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, RunInfo, labels_in_order
+from hpsl.layers.messages import ContextMatch, EventPrediction, Responsibility, RobotEvent
+
+__all__ = ["ObservationLayer", "ObservationParams", "ObservationState"]
+
+_LEARNERS = ("fuzzy", "discrete")
+
+
+def _eps_converter(value: Any) -> float | tuple[float, ...] | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return float(arr)
+    return tuple(float(v) for v in arr.ravel())
+
+
+@attrs.frozen
+class ObservationParams:
+    """Parameters of the observation layer.
+
+    Attributes
+    ----------
+    learner
+        ``"fuzzy"`` (FuzzyPSL, default) or ``"discrete"`` (one DiscretePSL per context).
+    eps
+        Cone widths per dimension (scalar or (D,)); ``None`` takes ``layout.eps`` from
+        the first demonstration that carries a layout. For the discrete learner the
+        widths are the quantisation cells.
+    alpha_hat, conjunction, match_floor, saturation, selection, strategy
+        Passed to :class:`hpsl.psl.FuzzyPSL` (see SPEC section 3).
+    history
+        Events kept for matching; ``None`` keeps as many as the longest hypothesis needs.
+    """
+
+    learner: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(_LEARNERS))
+    eps: float | tuple[float, ...] | None = attrs.field(default=None, converter=_eps_converter)
+    alpha_hat: float = 0.95
+    conjunction: str = "min"
+    match_floor: float = 0.0
+    saturation: float = 1.0
+    selection: str = "longest"
+    strategy: str = "paper7"
+    history: int | None = attrs.field(default=None)
+
+    @eps.validator
+    def _check_eps(self, _a: Any, value: Any) -> None:
+        vals = np.atleast_1d(np.asarray(value if value is not None else 1.0, dtype=float))
+        if not np.all(np.isfinite(vals)) or np.any(vals <= 0):
+            raise ValueError(f"eps must be finite and > 0, got {value!r}")
+
+    @history.validator
+    def _check_history(self, _a: Any, value: Any) -> None:
+        if value is not None and (not isinstance(value, int) or value < 1):
+            raise ValueError(f"history must be None or a positive int, got {value!r}")
+
+
+def _events_of(demo: Any, i: int) -> np.ndarray:
+    events = np.asarray(getattr(demo, "events", None), dtype=float)
+    if events.ndim != 2 or len(events) == 0:
+        raise ValueError(f"demonstration #{i} ({getattr(demo, 'label', '?')!r}) needs .events as a non-empty (T, D) array")
+    return events
+
+
+def _resolve_eps(params: ObservationParams, demonstrations: Sequence[Any]) -> np.ndarray | float:
+    if params.eps is not None:
+        return np.asarray(params.eps, dtype=float) if isinstance(params.eps, tuple) else params.eps
+    for demo in demonstrations:
+        layout = getattr(demo, "layout", None)
+        if layout is not None and getattr(layout, "eps", None) is not None:
+            return np.asarray(layout.eps, dtype=float)
+    raise ValueError(
+        "ObservationParams.eps is None and no demonstration carries a layout with eps; "
+        "give eps explicitly"
+    )
+
+
+class _FuzzyBackend:
+    """One shared FuzzyPSL library; per-context predictions from one matching pass."""
+
+    def __init__(self, params: ObservationParams):
+        self.params = params
+        self.psl = None
+        self.eps_vec: np.ndarray | None = None
+
+    def train(self, demonstrations: Sequence[Any]) -> None:
+        from hpsl.psl import FuzzyPSL
+
+        p = self.params
+        eps = _resolve_eps(p, demonstrations)
+        if self.psl is None:
+            self.psl = FuzzyPSL(eps, alpha_hat=p.alpha_hat,
+                                conjunction=p.conjunction, match_floor=p.match_floor,
+                                saturation=p.saturation, selection=p.selection, strategy=p.strategy)
+        for i, demo in enumerate(demonstrations):
+            self.psl.learn(_events_of(demo, i), context=demo.label)
+        # The cone widths per dimension, for the prediction error (dim is fixed by the first learn).
+        self.eps_vec = np.broadcast_to(np.asarray(eps, dtype=float), (self.psl.dim,)).copy()
+
+    @property
+    def contexts(self) -> tuple[str, ...]:
+        return tuple(self.psl.contexts) if self.psl is not None else ()
+
+    @property
+    def eps(self) -> np.ndarray | None:
+        return self.eps_vec
+
+    def needed_history(self) -> int:
+        return max(1, int(self.psl.max_length)) if self.psl is not None else 1
+
+    def __len__(self) -> int:
+        return 0 if self.psl is None else len(self.psl)
+
+    def predict(self, history: np.ndarray, lam: dict[str, float] | None):
+        """Return (event, trust, hypothesis, {context: membership function})."""
+        combined, per_context = self.psl.predict_with_contexts(history, responsibilities=lam)
+        members = {c: (p.membership if p.event is not None else None) for c, p in per_context.items()}
+        return combined.event, float(combined.trust), combined.hypothesis, members
+
+    def snapshot(self) -> dict[str, Any]:
+        if self.psl is None:
+            return {"hypotheses": ()}
+        hyps = tuple(
+            (np.asarray(h.body).copy(), np.asarray(h.head).copy(), h.parent,
+             tuple(float(h.confidence(c)) for c in self.psl.contexts))
+            for h in self.psl.hypotheses
+        )
+        return {"hypotheses": hyps, "contexts": self.contexts}
+
+
+class _DiscreteBackend:
+    """One DiscretePSL per context over events quantised to cells of width ``eps``."""
+
+    def __init__(self, params: ObservationParams):
+        self.params = params
+        self.cell: np.ndarray | None = None
+        self.libraries: dict[str, Any] = {}
+
+    def _symbol(self, event: np.ndarray) -> tuple[int, ...]:
+        return tuple(int(v) for v in np.rint(np.asarray(event, dtype=float) / self.cell))
+
+    def train(self, demonstrations: Sequence[Any]) -> None:
+        from hpsl.psl.discrete import DiscretePSL
+
+        if self.cell is None:
+            dim = _events_of(demonstrations[0], 0).shape[1] if demonstrations else 1
+            self.cell = np.broadcast_to(np.asarray(_resolve_eps(self.params, demonstrations), dtype=float), (dim,)).copy()
+        for i, demo in enumerate(demonstrations):
+            events = _events_of(demo, i)
+            if events.shape[1] != len(self.cell):
+                raise ValueError(f"demonstration #{i} has dimension {events.shape[1]}, expected {len(self.cell)}")
+            lib = self.libraries.setdefault(demo.label, DiscretePSL())
+            lib.learn([self._symbol(e) for e in events])
+
+    @property
+    def contexts(self) -> tuple[str, ...]:
+        return tuple(self.libraries)
+
+    @property
+    def eps(self) -> np.ndarray | None:
+        return self.cell
+
+    def needed_history(self) -> int:
+        longest = [len(h.body) for lib in self.libraries.values() for h in lib.hypotheses]
+        return max(longest, default=1)
+
+    def __len__(self) -> int:
+        return sum(len(lib) for lib in self.libraries.values())
+
+    def predict(self, history: np.ndarray, lam: dict[str, float] | None):
+        symbols = [self._symbol(e) for e in history]
+        weights: dict[tuple[int, ...], float] = {}
+        members = {}
+        for c, lib in self.libraries.items():
+            guess = lib.predict(symbols)
+            members[c] = None if guess is None else (lambda e, g=tuple(guess): 1.0 if self._symbol(e) == g else 0.0)
+            if guess is not None:
+                w = 1.0 if lam is None else float(lam.get(c, 0.0))
+                weights[tuple(guess)] = weights.get(tuple(guess), 0.0) + w
+        total = len(self.libraries) if lam is None else sum(float(lam.get(c, 0.0)) for c in self.libraries)
+        if not weights or total <= 0:
+            return None, 0.0, None, members
+        best = max(weights, key=weights.get)  # dict order breaks ties: first context wins
+        return np.asarray(best, dtype=float) * self.cell, weights[best] / total, None, members
+
+    def snapshot(self) -> dict[str, Any]:
+        return {"hypotheses": {c: tuple((tuple(h.body), h.head, h.hits, h.matches) for h in lib.hypotheses)
+                               for c, lib in self.libraries.items()}}
+
+
+class ObservationState(LayerState):
+    """The learner (learned) and the event history and last predictions (running)."""
+
+    def __init__(self, params: ObservationParams, seed: int | None = None):
+        super().__init__(seed)
+        self.backend = _FuzzyBackend(params) if params.learner == "fuzzy" else _DiscreteBackend(params)
+        self.history_limit = params.history
+        self._clear_running()
+
+    def _clear_running(self) -> None:
+        self.history: deque[np.ndarray] = deque(maxlen=self._history_len())
+        self.last_members: dict[str, Any] = {}
+        self.last_event: np.ndarray | None = None
+
+    def _history_len(self) -> int:
+        if self.history_limit is not None:
+            return self.history_limit
+        return self.backend.needed_history() if self.trained else 1
+
+    def _snapshot(self) -> dict[str, Any]:
+        return {
+            "learner": self.backend.snapshot(),
+            "history": tuple(e.copy() for e in self.history),
+            "last_event": None if self.last_event is None else self.last_event.copy(),
+            "last_contexts": tuple(sorted(self.last_members)),
+        }
+
+
+class ObservationLayer(LayerBase):
+    """PSL over sensory-motor events: predicts ``ê_{t+1}``, reports per-context matches.
+
+    Parameters
+    ----------
+    params
+        :class:`ObservationParams` (defaults: fuzzy PSL, eps from the demonstrations' layout).
+    name
+        Node name; the output topics are ``<name>/prediction`` and ``<name>/match``.
+    event_topic
+        Where the observed events come from (the stack's source publishes ``robot/event``).
+    prior_topic
+        The :class:`Responsibility` topic of the context layer above, read one tick
+        late; ``None`` for a stack without context layer (all contexts weigh equally).
+    """
+
+    default_name = "observation"
+    params_type = ObservationParams
+
+    def __init__(self, params: ObservationParams | None = None, *, name: str | None = None,
+                 period: int = 1, event_topic: str = "robot/event", prior_topic: str | None = None):
+        super().__init__(params, name=name, period=period)
+        self.event_topic = event_topic
+        self.prior_topic = prior_topic
+
+    # -- hierarchy wiring (used by hpsl.stack.Stack)
+    @property
+    def up_topic(self) -> Topic:
+        return Topic(f"{self.name}/match", ContextMatch)
+
+    @property
+    def down_topic(self) -> Topic | None:
+        return None
+
+    def connect(self, below: Topic | None, above: Topic | None) -> "ObservationLayer":
+        """A copy reading events from ``below`` and its prior from ``above`` (or none)."""
+        clone = self.renamed(self.name)
+        if below is not None:
+            clone.event_topic = below.name
+        clone.prior_topic = above.name if above is not None else None
+        return clone
+
+    @property
+    def prediction_topic(self) -> Topic:
+        return Topic(f"{self.name}/prediction", EventPrediction)
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        ins = [Input(Topic(self.event_topic, RobotEvent))]
+        if self.prior_topic is not None:
+            ins.append(delayed(Topic(self.prior_topic, Responsibility)))
+        return tuple(ins)
+
+    @property
+    def outputs(self) -> tuple[Topic, ...]:
+        return (self.prediction_topic, self.up_topic)
+
+    def new_state(self, seed: int | None = None) -> ObservationState:
+        return ObservationState(self.params, seed)
+
+    def train(self, state: ObservationState, demonstrations: Sequence[Any]) -> None:
+        """Learn each demonstration's ``.events`` under the context ``.label``."""
+        demonstrations = list(demonstrations)
+        labels_in_order(demonstrations)
+        if not demonstrations:
+            raise ValueError(f"{self.name!r}: train needs at least one demonstration")
+        state.backend.train(demonstrations)
+        state.trained = True
+        state.reset()
+
+    def step(self, state: ObservationState, tick: int, inputs: Inputs) -> Outputs:
+        msg = inputs[self.event_topic]
+        if msg is None:
+            raise ValueError(f"{self.name!r}: no event on {self.event_topic!r} at tick {tick}")
+        event = np.asarray(msg.event, dtype=float)
+        if not state.trained:
+            raise ValueError(f"{self.name!r} has not been trained; call Stack.train(demonstrations) first")
+        prior = inputs.get(self.prior_topic) if self.prior_topic is not None else None
+        contexts = state.backend.contexts
+        lam = None
+        if prior is not None:
+            lam = {c: w for c, w in prior.as_dict().items() if c in contexts}
+            if sum(lam.values()) <= 0:
+                lam = None
+        # Bottom-up evidence: how well each context alone had predicted e_t (SPEC section 4).
+        match = np.array([
+            float(f(event)) if (f := state.last_members.get(c)) is not None else 0.0 for c in contexts
+        ])
+        error = None
+        if state.last_event is not None:
+            error = float(np.max(np.abs(event - state.last_event) / state.backend.eps))
+        state.history.append(event)
+        predicted, trust, hypothesis, members = state.backend.predict(np.asarray(state.history), lam)
+        state.last_members = members
+        state.last_event = None if predicted is None else np.asarray(predicted, dtype=float)
+        return {
+            self.prediction_topic.name: EventPrediction(
+                tick=tick, source=self.name, event=predicted, trust=trust, observed=event,
+                error=error, hypothesis=hypothesis, library_size=len(state.backend)),
+            self.up_topic.name: ContextMatch(tick=tick, source=self.name, contexts=contexts, match=match),
+        }

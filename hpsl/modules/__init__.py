@@ -1,0 +1,19 @@
+"""Forward and inverse modules, the reactive fallback and the arbiter (SPEC section 5).
+
+Modules follow the layer contract of :mod:`hpsl.layers.base`.
+"""
+
+from hpsl.modules.arbiter import ArbiterParams, TrustArbiter
+from hpsl.modules.fallback import FallbackParams, ReactiveFallback
+from hpsl.modules.forward import ForwardModule, ForwardParams
+from hpsl.modules.inverse import InverseParams, PSLInverse
+
+__all__ = [
+    "ArbiterParams", "FallbackParams", "ForwardModule", "ForwardParams", "InverseParams",
+    "PSLInverse", "ReactiveFallback", "TrustArbiter", "default_modules",
+]
+
+
+def default_modules() -> list:
+    """PSL inverse, reactive fallback, trust arbiter and forward module, wired to the default names."""
+    return [PSLInverse(), ReactiveFallback(), TrustArbiter(), ForwardModule()]

@@ -1,0 +1,444 @@
+"""Composing layers and modules into a checked graph, training it, running it.
+
+A :class:`Stack` is built from a list of layers, bottom (observation) first, and a
+list of modules::
+
+    from hpsl.layers import ObservationLayer, BayesianContextLayer
+    from hpsl.modules import default_modules
+    from hpsl.stack import Stack
+
+    stack = Stack([ObservationLayer(), BayesianContextLayer()], default_modules())
+    stack.train(demonstrations)                 # each one: .label (context) and .events (T, D)
+    result = stack.run(FakeWorld(room()), ticks=200, sinks=[RerunSink("run.rrd")])
+
+Consecutive layers are wired to each other (each layer's bottom-up topic feeds the
+one above, each context layer's responsibility goes back down as the delayed prior
+of the one below); modules name the topics they read. The whole graph, including
+the robot source (which reads the command one tick late), is checked when the
+stack is built (:func:`hpsl.bus.build_wiring`). ``stack.replace("context",
+PSLContextLayer())`` swaps one part in one line.
+
+The stack owns every layer's state (:meth:`Stack.state`), seeds it, resets it and
+snapshots it; the layer objects themselves stay pure descriptions.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping, Sequence
+
+import attrs
+import numpy as np
+
+from hpsl.bus import Bus, Input, LayerError, Message, MessageSink, Topic, Wiring, build_wiring, delayed
+from hpsl.layers.base import RunInfo
+from hpsl.layers.messages import Command, LaserScan, Responsibility, RobotEvent, RobotPose
+
+__all__ = ["Replay", "RunResult", "SourceNode", "Stack"]
+
+
+class SourceNode:
+    """The robot (or any event source) as a node of the wiring graph.
+
+    It publishes ``<name>/event`` (:class:`RobotEvent`), ``<name>/pose`` and
+    ``<name>/scan`` (when the source has them) and reads the command topic one
+    tick late: the command decided at tick ``t`` is applied between ``t`` and ``t+1``.
+    """
+
+    period = 1
+
+    def __init__(self, name: str = "robot", command_topic: str | None = None):
+        self.name = name
+        self.command_topic = command_topic
+
+    @property
+    def event_topic(self) -> Topic:
+        return Topic(f"{self.name}/event", RobotEvent)
+
+    @property
+    def pose_topic(self) -> Topic:
+        return Topic(f"{self.name}/pose", RobotPose)
+
+    @property
+    def scan_topic(self) -> Topic:
+        return Topic(f"{self.name}/scan", LaserScan)
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        return () if self.command_topic is None else (delayed(Topic(self.command_topic, Command)),)
+
+    @property
+    def outputs(self) -> tuple[Topic, ...]:
+        return (self.event_topic, self.pose_topic, self.scan_topic)
+
+
+class Replay:
+    """An event source that plays back recorded events and ignores commands.
+
+    For recognition on recorded data and for tests without a world.
+
+    Parameters
+    ----------
+    events
+        (T, D) array, one event per tick.
+    layout
+        Optional :class:`hpsl.robots.EventLayout` of the events.
+    dt
+        Seconds per tick, for the simulation-time timeline.
+    """
+
+    def __init__(self, events: Any, layout: Any = None, dt: float = 1.0):
+        arr = np.asarray(events, dtype=float)
+        if arr.ndim != 2 or len(arr) == 0:
+            raise ValueError(f"Replay needs a non-empty (T, D) array of events, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("Replay: events contain NaN or inf")
+        if layout is not None and layout.dim != arr.shape[1]:
+            raise ValueError(f"Replay: the layout has {layout.dim} dimensions, the events {arr.shape[1]}")
+        self.events = arr
+        self.layout = layout
+        self.dt = float(dt)
+        self._t = 0
+        self.commands: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self.events)
+
+    @property
+    def time(self) -> float:
+        return self._t * self.dt
+
+    def reset(self, seed: int | None = None, start: Any = None) -> np.ndarray:
+        self._t = 0
+        self.commands = []
+        return self.events[0].copy()
+
+    def step(self, command: Any) -> np.ndarray:
+        if self._t + 1 >= len(self.events):
+            raise IndexError(f"Replay has only {len(self.events)} events")
+        self.commands.append(None if command is None else np.asarray(command, dtype=float))
+        self._t += 1
+        return self.events[self._t].copy()
+
+
+@attrs.frozen(eq=False)
+class RunResult:
+    """What a run produced, one row per tick.
+
+    Attributes
+    ----------
+    events
+        (ticks, D) observed events.
+    trust
+        (ticks,) trust of the observation layer's prediction.
+    commands
+        (ticks, n_action) commands sent, or ``None`` without a command topic.
+    responsibility
+        Context layer name to (ticks, K) ``λ``.
+    contexts
+        Context layer name to its context names (the columns of ``responsibility``).
+    poses
+        (ticks, 3) robot poses, or ``None`` when the source has none.
+    bumps
+        Number of ticks at which the robot bumped into something.
+    """
+
+    events: np.ndarray
+    trust: np.ndarray
+    commands: np.ndarray | None
+    responsibility: Mapping[str, np.ndarray]
+    contexts: Mapping[str, tuple[str, ...]]
+    poses: np.ndarray | None
+    bumps: int
+
+    def dominant(self, layer: str) -> list[str]:
+        """The dominant context of ``layer`` at each tick."""
+        names = self.contexts[layer]
+        return [names[i] for i in np.argmax(self.responsibility[layer], axis=1)]
+
+
+def _node_seeds(seed: int | None, n: int) -> list[int | None]:
+    if seed is None:
+        return [None] * n
+    # Independent, reproducible streams per node: inserting a node does not change the others' seeds
+    # only if appended, which is the documented trade-off of positional seeding.
+    return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
+
+
+class Stack:
+    """Layers (bottom first) and modules, wired into one checked graph.
+
+    Parameters
+    ----------
+    layers
+        Observation layer first, then context layers upwards. A layer with a
+        ``connect(below, above)`` method is wired into the hierarchy; one without
+        is taken as it is (it names its own topics).
+    modules
+        Forward/inverse modules, fallback, arbiter, or anything with the layer contract.
+    command_topic
+        The :class:`Command` topic sent to the robot; ``None`` runs without commands
+        (a replay). With the default and no module publishing it, there is none.
+    source
+        Name of the source node (its topics are ``<source>/event`` ...).
+    seed
+        Seeds every node's state (one independent stream each).
+
+    Raises
+    ------
+    hpsl.bus.WiringError
+        When the graph cannot run (see :func:`hpsl.bus.build_wiring`).
+    """
+
+    def __init__(self, layers: Sequence[Any], modules: Sequence[Any] = (), *,
+                 command_topic: str | None = "arbiter/command", source: str = "robot", seed: int | None = 0):
+        layers, modules = list(layers), list(modules)
+        if not layers:
+            raise ValueError("a stack needs at least one layer (the observation layer)")
+        self._given = (tuple(layers), tuple(modules))
+        self._options = {"command_topic": command_topic, "source": source, "seed": seed}
+        published = {t.name for node in [*layers, *modules] for t in _outputs_of(node)}
+        if command_topic is not None and command_topic not in published and not modules:
+            command_topic = None
+        self.command_topic = command_topic
+        self.source = SourceNode(source, command_topic)
+        self.layers: tuple[Any, ...] = tuple(self._connect(layers))
+        self.modules: tuple[Any, ...] = tuple(modules)
+        self.wiring: Wiring = build_wiring([self.source, *self.layers, *self.modules])
+        self.bus = Bus(self.wiring.topics.values())
+        self.seed = seed
+        seeds = _node_seeds(seed, len(self.layers) + len(self.modules))
+        self._states = {node.name: node.new_state(s) for node, s in zip([*self.layers, *self.modules], seeds)}
+
+    def _connect(self, layers: list[Any]) -> list[Any]:
+        connected = []
+        for i, layer in enumerate(layers):
+            if not callable(getattr(layer, "connect", None)):
+                connected.append(layer)
+                continue
+            below = self.source.event_topic if i == 0 else getattr(connected[i - 1], "up_topic", None)
+            above = getattr(layers[i + 1], "down_topic", None) if i + 1 < len(layers) else None
+            connected.append(layer.connect(below, above))
+        return connected
+
+    # ------------------------------------------------------------------ inspection
+    @property
+    def nodes(self) -> tuple[Any, ...]:
+        """Layers then modules, as wired."""
+        return (*self.layers, *self.modules)
+
+    def __getitem__(self, name: str) -> Any:
+        for node in self.nodes:
+            if node.name == name:
+                return node
+        raise KeyError(f"no layer or module named {name!r} (have: {[n.name for n in self.nodes]})")
+
+    def state(self, name: str) -> Any:
+        """The state object of the layer or module ``name`` (owned by this stack)."""
+        self[name]
+        return self._states[name]
+
+    def to_dot(self) -> str:
+        """The wiring graph as Graphviz DOT text."""
+        return self.wiring.to_dot()
+
+    def snapshot(self) -> dict[str, dict[str, Any]]:
+        """Every node's state snapshot, by node name."""
+        return {name: state.snapshot() for name, state in self._states.items()}
+
+    def __repr__(self) -> str:
+        return f"Stack(order={list(self.wiring.order)})"
+
+    # ------------------------------------------------------------------ composing
+    def replace(self, name: str, new: Any) -> "Stack":
+        """A new, untrained stack with the layer or module ``name`` replaced by ``new``.
+
+        ``new`` must fit the same place (a context layer for a context layer, a
+        module publishing the topics the others read); the wiring is checked again.
+        """
+        layers, modules = self._given
+        hits = [i for i, n in enumerate(self.layers) if n.name == name]
+        if hits:
+            layers = tuple(new if i == hits[0] else n for i, n in enumerate(layers))
+        else:
+            mods = [i for i, n in enumerate(self.modules) if n.name == name]
+            if not mods:
+                raise KeyError(f"no layer or module named {name!r} (have: {[n.name for n in self.nodes]})")
+            modules = tuple(new if i == mods[0] else n for i, n in enumerate(modules))
+        return Stack(layers, modules, **self._options)
+
+    # ------------------------------------------------------------------ learning
+    def train(self, demonstrations: Iterable[Any]) -> "Stack":
+        """Train every layer and module, bottom up, on the same demonstrations.
+
+        Each demonstration carries ``.label`` (its behavior: the context name) and
+        ``.events`` (a (T, D) array); ``.step_labels`` is used where present.
+        """
+        demos = list(demonstrations)
+        if not demos:
+            raise ValueError("train needs at least one demonstration")
+        for node in self.nodes:
+            try:
+                node.train(self._states[node.name], demos)
+            except (ValueError, TypeError, KeyError) as exc:
+                # Same exception class, so callers can still catch ValueError etc., with the node named.
+                raise type(exc)(f"training {node.name!r} failed: {exc}") from exc
+        return self
+
+    def reset(self, seed: int | None = None) -> None:
+        """Reset every node's running state (keeping what was learned); reseed when ``seed`` is given."""
+        seeds = _node_seeds(seed, len(self._states)) if seed is not None else [None] * len(self._states)
+        for state, s in zip(self._states.values(), seeds):
+            state.reset(s)
+
+    # ------------------------------------------------------------------ running
+    def run(self, source: Any, ticks: int, *, sinks: Sequence[MessageSink] = (), seed: int | None = None,
+            start: Any = None) -> RunResult:
+        """Close the loop with ``source`` for ``ticks`` ticks.
+
+        ``source`` is an :class:`hpsl.robots.Environment` (``reset``/``step``, with
+        ``layout``, ``pose``, ``laser_angles`` and ``time`` where it has them) or a
+        :class:`Replay`. Every node is reset (reseeded with ``seed`` if given)
+        and started, then each tick: the source's event, pose and scan are
+        published, every node whose period divides the tick runs in dispatch
+        order, and the command is applied to the source.
+
+        Raises
+        ------
+        hpsl.bus.LayerError
+            A node failed; the message names it and the tick.
+        """
+        if not isinstance(ticks, int) or isinstance(ticks, bool) or ticks < 1:
+            raise ValueError(f"ticks must be a positive int, got {ticks!r}")
+        if hasattr(source, "__len__") and ticks > len(source):
+            raise ValueError(f"the source has {len(source)} events, fewer than ticks={ticks}")
+        layout = getattr(source, "layout", None)
+        info = RunInfo(layout=layout, dt=getattr(source, "dt", None), laser_angles=getattr(source, "laser_angles", None))
+        self.reset(seed)
+        for node in self.nodes:
+            node.start(self._states[node.name], info)
+        bus = self.bus
+        bus.clear()  # messages and sinks belong to one run
+        for sink in sinks:
+            bus.add_sink(sink)
+        collector = _Collector(self, ticks)
+        scan_beams = _laser_dims(layout, info.laser_angles)
+        event = np.asarray(source.reset(seed=seed, start=start) if start is not None else source.reset(seed=seed), dtype=float)
+        order = [self[name] for name in self.wiring.order if name != self.source.name]
+        declared = {node.name: {t.name: t for t in node.outputs} for node in order}
+        reads = {node.name: [(i.topic.name, i.delayed) for i in map(_as_input, node.inputs)] for node in order}
+        dt = info.dt or 1.0
+        try:
+            for tick in range(ticks):
+                if tick > 0:
+                    command = bus.read(self.command_topic, delayed=True) if self.command_topic else None
+                    if command is None:
+                        n_action = getattr(layout, "n_action", 0)
+                        event = np.asarray(source.step(np.zeros(n_action)), dtype=float)
+                    else:
+                        event = np.asarray(source.step(np.asarray(command.command)), dtype=float)
+                self._publish_source(bus, source, tick, event, dt, scan_beams, info.laser_angles)
+                for node in order:
+                    if tick % node.period:
+                        continue
+                    inputs = {name: bus.read(name, delayed=late) for name, late in reads[node.name]}
+                    try:
+                        out = node.step(self._states[node.name], tick, inputs)
+                    except Exception as exc:
+                        raise LayerError(
+                            f"{node.name!r} ({type(node).__name__}) failed at tick {tick}: "
+                            f"{type(exc).__name__}: {exc}") from exc
+                    self._publish_outputs(bus, node, declared[node.name], tick, out)
+                collector.take(tick, bus)
+                bus.end_tick()
+        finally:
+            bus.close_sinks()
+        return collector.result()
+
+    def _publish_source(self, bus: Bus, source: Any, tick: int, event: np.ndarray, dt: float,
+                        beams: np.ndarray | None, angles: Any) -> None:
+        name = self.source.name
+        time = float(getattr(source, "time", tick * dt))
+        bus.publish(self.source.event_topic, RobotEvent(tick=tick, source=name, event=event, time=time))
+        pose = getattr(source, "pose", None)
+        if pose is not None:
+            bus.publish(self.source.pose_topic, RobotPose(tick=tick, source=name, pose=pose,
+                                                          bumped=bool(getattr(source, "bumped", False))))
+        if beams is not None:
+            bus.publish(self.source.scan_topic, LaserScan(tick=tick, source=name, ranges=event[beams], angles=angles))
+
+    @staticmethod
+    def _publish_outputs(bus: Bus, node: Any, declared: Mapping[str, Topic], tick: int, out: Any) -> None:
+        if not isinstance(out, Mapping):
+            raise LayerError(f"{node.name!r} returned {type(out).__name__} from step(); expected a mapping topic -> message")
+        for topic, message in out.items():
+            if topic not in declared:
+                raise LayerError(f"{node.name!r} published on {topic!r}, which it did not declare (declared: {sorted(declared)})")
+            if not isinstance(message, Message) or message.tick != tick or message.source != node.name:
+                raise LayerError(
+                    f"{node.name!r} published {message!r} on {topic!r}: a message must carry tick={tick} "
+                    f"and source={node.name!r}")
+            try:
+                bus.publish(declared[topic], message)
+            except TypeError as exc:
+                raise LayerError(f"{node.name!r}: {exc}") from exc
+
+
+def _as_input(item: Any) -> Input:
+    return item if isinstance(item, Input) else Input(item)
+
+
+def _outputs_of(node: Any) -> tuple[Topic, ...]:
+    try:
+        return tuple(node.outputs)
+    except Exception:  # a context layer not yet connected has outputs; unconnected inputs may raise
+        return ()
+
+
+def _laser_dims(layout: Any, angles: Any) -> np.ndarray | None:
+    if layout is None or angles is None:
+        return None
+    beams = np.array([i for i, n in enumerate(layout.names) if n.startswith("laser")], dtype=int)
+    return beams if len(beams) == len(np.atleast_1d(angles)) and len(beams) else None
+
+
+class _Collector:
+    """Keeps the per-tick figures of :class:`RunResult` (reads the bus after each tick)."""
+
+    def __init__(self, stack: Stack, ticks: int):
+        self.stack = stack
+        self.event_topic = stack.source.event_topic.name
+        self.pose_topic = stack.source.pose_topic.name
+        self.prediction = next((t.name for n in stack.layers for t in n.outputs if t.name.endswith("/prediction")), None)
+        self.contexts = [n.name for n in stack.layers if any(t.message_type is Responsibility for t in n.outputs)]
+        self.events: list[np.ndarray] = []
+        self.trust = np.zeros(ticks)
+        self.commands: list[np.ndarray] = []
+        self.lam: dict[str, list[np.ndarray]] = {c: [] for c in self.contexts}
+        self.names: dict[str, tuple[str, ...]] = {}
+        self.poses: list[np.ndarray] = []
+        self.bumps = 0
+
+    def take(self, tick: int, bus: Bus) -> None:
+        self.events.append(bus.read(self.event_topic).event)
+        if self.prediction is not None and (p := bus.read(self.prediction)) is not None:
+            self.trust[tick] = p.trust
+        if self.stack.command_topic and (c := bus.read(self.stack.command_topic)) is not None:
+            self.commands.append(c.command)
+        pose = bus.read(self.pose_topic)
+        if pose is not None:
+            self.poses.append(pose.pose)
+            self.bumps += int(pose.bumped)
+        for name in self.contexts:
+            msg = bus.read(f"{name}/responsibility")
+            if msg is not None:
+                self.lam[name].append(msg.lam)
+                self.names[name] = msg.contexts
+
+    def result(self) -> RunResult:
+        n = len(self.events)
+        return RunResult(
+            events=np.array(self.events), trust=self.trust[:n],
+            commands=np.array(self.commands) if self.commands else None,
+            responsibility={k: np.array(v) for k, v in self.lam.items() if v},
+            contexts=dict(self.names),
+            poses=np.array(self.poses) if self.poses else None, bumps=self.bumps)
