@@ -84,12 +84,15 @@ def test_tie_goes_to_earliest_created():
     assert len(one) == 6 and (("a", "a"), "a") not in [(h.body, h.head) for h in one.hypotheses]
 
 
-def test_confidence_decides_among_longest_not_length_among_all():
+def test_longest_first_then_confidence():
     d = DiscretePSL()
-    d.learn(list("ABCCABCC"))  # (B,C)=>C and (C,C)=>A exist, (C)=>C 3/4, (C)=>A 2/3
-    assert d.predict(list("BC")) == "C"    # longest wins over the more confident (C)=>...
-    assert d.predict(list("AC")) == "C"    # only length 1 matches: (C)=>C 3/4 beats 2/3
-    assert d.predict(list("C")) == "C"
+    d.learn(list("ABCCABCCA"))
+    assert library(d)[2:] == [(("C",), "C", 2, 4), (("C",), "A", 2, 3),
+                              (("B", "C"), "C", 1, 1), (("C", "C"), "A", 1, 1)]
+    # (B,C)=>C is the longest match and wins over the more confident (C)=>A.
+    assert d.predict(list("BC")) == "C"
+    # Only length 1 matches A,C: confidence 2/3 of (C)=>A beats 2/4 of (C)=>C.
+    assert d.predict(list("AC")) == "A"
 
 
 def test_matching_never_spans_two_demonstrations():
