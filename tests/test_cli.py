@@ -1,0 +1,32 @@
+"""The hpsl command and the promise that the core runs without dartpy and rerun."""
+
+import subprocess
+import sys
+
+from hpsl.cli import main
+
+
+def test_default_job_runs_and_reports(capsys):
+    assert main(["sine"]) == 0
+    out = capsys.readouterr().out
+    assert "4000 symbols" in out
+    psl_row = next(line for line in out.splitlines() if line.strip().startswith("PSL "))
+    markov_row = next(line for line in out.splitlines() if line.strip().startswith("Markov-1"))
+    assert int(psl_row.split()[1]) < int(markov_row.split()[1])  # fewer accumulated errors
+    assert "recognition error" in out
+
+
+def test_core_imports_and_runs_without_dartpy_and_rerun():
+    code = (
+        "import sys\n"
+        "for name in ('dartpy', 'rerun', 'rerun_sdk'): sys.modules[name] = None\n"
+        "import numpy as np, hpsl, hpsl.psl\n"
+        "from hpsl.psl import DiscretePSL, FuzzyPSL\n"
+        "d = DiscretePSL(); d.learn(list('ABCCABCCABCC'))\n"
+        "f = FuzzyPSL(0.5); f.learn(np.array([[0.], [1.], [2.], [0.], [1.], [2.]]))\n"
+        "assert f.predict([[0.]]).event[0] == 1.0 and d.predict(['A', 'B']) == 'C'\n"
+        "print('core ok')\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "core ok" in res.stdout
