@@ -218,6 +218,14 @@ def as_events(seq: Iterable, what: str = "demonstration", min_len: int = 2) -> l
     return events
 
 
+def as_demonstrations(demonstrations: Iterable[Iterable]) -> list[list]:
+    """Check every demonstration with :func:`as_events` (named by its index) before any use."""
+    if isinstance(demonstrations, (str, bytes)) or not isinstance(demonstrations, Iterable):
+        raise TypeError("learn_many takes an iterable of demonstrations, got "
+                        f"{type(demonstrations).__name__}")
+    return [as_events(seq, what=f"demonstration {k}") for k, seq in enumerate(demonstrations)]
+
+
 # --------------------------------------------------------------------------- the learner
 
 class DiscretePSL:
@@ -299,12 +307,7 @@ class DiscretePSL:
         list of DiscreteTrace
             One trace per demonstration.
         """
-        if isinstance(demonstrations, (str, bytes)) or not isinstance(demonstrations, Iterable):
-            raise TypeError("learn_many takes an iterable of demonstrations, got "
-                            f"{type(demonstrations).__name__}")
-        checked = [as_events(seq, what=f"demonstration {k}")
-                   for k, seq in enumerate(demonstrations)]
-        return [self._learn_events(events) for events in checked]
+        return [self._learn_events(events) for events in as_demonstrations(demonstrations)]
 
     def _learn_events(self, events: list) -> DiscreteTrace:
         # The hot loop: everything it touches is bound to a local, nodes are lists,

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Hashable, Iterable, Sequence
 from typing import Any
 
-from hpsl.psl.discrete import DiscreteTrace, as_events
+from hpsl.psl.discrete import DiscreteTrace, as_demonstrations, as_events
 
 __all__ = ["MarkovPredictor"]
 
@@ -54,12 +54,7 @@ class MarkovPredictor:
 
     def learn_many(self, demonstrations: Iterable[Sequence[Hashable]]) -> list[DiscreteTrace]:
         """Learn several demonstrations in turn; all are checked before any is learned."""
-        if isinstance(demonstrations, (str, bytes)) or not isinstance(demonstrations, Iterable):
-            raise TypeError("learn_many takes an iterable of demonstrations, got "
-                            f"{type(demonstrations).__name__}")
-        checked = [as_events(seq, what=f"demonstration {k}")
-                   for k, seq in enumerate(demonstrations)]
-        return [self._learn_events(events) for events in checked]
+        return [self._learn_events(events) for events in as_demonstrations(demonstrations)]
 
     def _learn_events(self, events: list) -> DiscreteTrace:
         successors, best = self._successors, self._best

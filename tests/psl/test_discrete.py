@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import random
-import zipfile
 
 import numpy as np
 import pytest
@@ -74,7 +72,7 @@ def test_tie_goes_to_earliest_created():
     # first and the third. The earliest, (a)=>a, predicts a and is right; the
     # latest would have predicted c and added (a, a)=>a.
     d = DiscretePSL()
-    trace = d.learn(list("aabacaa"))
+    d.learn(list("aabacaa"))
     assert library(d) == [(("a",), "a", 2, 4), (("a",), "b", 1, 3), (("b",), "a", 1, 1),
                           (("a",), "c", 1, 2), (("c",), "a", 1, 1), (("c", "a"), "a", 1, 1)]
     assert d.predict(["a"]) == "a"  # prediction breaks the tie the same way
