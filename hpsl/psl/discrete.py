@@ -257,7 +257,7 @@ class DiscretePSL:
         # Per hypothesis, indexed by creation order.
         self._heads: list = []
         self._hits: list[int] = []
-        self._base: list[int] = []   # node visits at creation, minus one (see module doc)
+        self._base: list[int] = []   # matches = visits of the body's node - base
         self._nodes: list[list] = []  # the node holding the hypothesis' body
         self._bodies: list[tuple] = []
 
@@ -315,7 +315,7 @@ class DiscretePSL:
         hist = [_START]
         hist += events
         root_get = self._root.get
-        hits = self._hits
+        hits, base = self._hits, self._base
         add = self._add
         choose = _choose_head
         predictions: list = []
@@ -351,7 +351,7 @@ class DiscretePSL:
                 node = child
             prediction = node[3]
             if prediction is _MANY:
-                prediction = choose(node, hits, self._base, nxt)
+                prediction = choose(node, hits, base, nxt)
             record(prediction)
             if prediction != nxt:
                 error_steps.append(i - 1)
