@@ -6,8 +6,8 @@ looks at its responsibility, and when the dominant context (share at least
 ``dominance``) differs from the last symbol it becomes a new event — what did not
 change carries no news and does not go up.
 
-The prediction ``c*`` of the next context biases ``λ``: a share ``bias`` of the
-distribution is moved onto ``c*``. Over the observation layer's matches (layer 2)
+The prediction ``c*`` of the next context biases ``λ``: ``c*`` keeps at least a
+share ``bias`` of the distribution (the others are scaled down to make room). Over the observation layer's matches (layer 2)
 the biased distribution is the prior of the same Bayesian update the Bayesian
 context layer makes, so the predicted context never sinks to the floor and wins
 quickly once its evidence arrives. Over another context layer (layer 3 and up) the
@@ -44,7 +44,7 @@ class PSLContextParams:
     sigma2, floor, top_down
         As in :class:`hpsl.layers.ContextParams` (used over a match topic).
     bias
-        Share of ``λ`` moved onto the predicted next context.
+        Smallest share of ``λ`` the predicted next context keeps.
     dominance
         A context becomes a new event only with at least this share.
     max_length
@@ -122,11 +122,22 @@ class PSLContextLayer(ContextLayerBase):
         super().train(state, demonstrations)
 
     def _biased(self, state: PSLContextState, p: np.ndarray) -> np.ndarray:
+        """Keep at least a share ``bias`` on the predicted next context.
+
+        A floor rather than a fixed shift: a shift of ``bias`` every tick would
+        outweigh the evidence for the present context (0.1 nats a tick at
+        ``σ² = 5``) and the prediction would come true by itself.
+        """
         if state.predicted_next is None:
             return p
-        target = np.zeros(len(state.contexts))
-        target[state.contexts.index(state.predicted_next)] = 1.0
-        return (1.0 - self.params.bias) * p + self.params.bias * target
+        q = _normalised(np.asarray(p, dtype=float))
+        k = state.contexts.index(state.predicted_next)
+        if q[k] >= self.params.bias:
+            return q
+        rest = 1.0 - q[k]
+        q = q * ((1.0 - self.params.bias) / rest) if rest > 0 else q
+        q[k] = self.params.bias
+        return q
 
     def step(self, state: PSLContextState, tick: int, inputs: Inputs) -> Outputs:
         self._check_ready(state)
