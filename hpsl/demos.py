@@ -1,0 +1,184 @@
+"""Demonstrations: recorded event streams with their behavior label, saved losslessly.
+
+On disk a set of demonstrations is one ``.npz`` written by :mod:`hpsl.psl._io` (kind
+``"Demonstrations"``, version 1; no pickle, atomic write). Its JSON header holds, per
+demonstration ``i``: ``label``, ``rate`` (Hz), ``layout`` (the :class:`EventLayout`
+as JSON: names, units, n_action, eps) and whether it has step labels. The arrays are
+``events_<i>`` (T, D) float64 and, if present, ``step_labels_<i>`` (T,) unicode. Floats
+are stored as float64 arrays, so a round trip is bit-exact.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import attrs
+import numpy as np
+
+from hpsl.errors import FileFormatError
+from hpsl.psl._io import load_arrays, save_arrays
+from hpsl.robots.base import EventLayout
+
+KIND = "Demonstrations"
+VERSION = 1
+
+
+def _events(value: Any) -> np.ndarray:
+    arr = np.array(value, dtype=np.float64)  # a private copy: the record is frozen
+    arr.setflags(write=False)
+    return arr
+
+
+def _rate(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(value)) or float(value) <= 0:
+        raise ValueError(f"a demonstration rate must be a positive number of Hz, got {value!r}")
+    return float(value)
+
+
+def _step_labels(value: Any) -> tuple[str, ...] | None:
+    return None if value is None else tuple(str(x) for x in value)
+
+
+@attrs.frozen(eq=False)
+class Demonstration:
+    """One demonstration: events ``(u_{t-1}, y_t)`` recorded at a fixed rate.
+
+    Parameters
+    ----------
+    label
+        The behavior demonstrated; used as the context name when training.
+    events
+        ``(T, D)`` float array, one event per row (copied, read-only).
+    layout
+        What each of the ``D`` dimensions means.
+    rate
+        Events per second (Hz).
+    step_labels
+        The behavior in charge at each step (ground truth for recognition), or ``None``.
+    """
+
+    label: str
+    events: np.ndarray = attrs.field(converter=_events)
+    layout: EventLayout
+    rate: float = attrs.field(converter=_rate)
+    step_labels: tuple[str, ...] | None = attrs.field(default=None, converter=_step_labels)
+
+    def __attrs_post_init__(self) -> None:
+        if not isinstance(self.label, str) or not self.label:
+            raise ValueError(f"a demonstration label must be a non-empty string, got "
+                             f"{self.label!r}")
+        if not isinstance(self.layout, EventLayout):
+            raise TypeError(f"layout must be an EventLayout, got {type(self.layout).__name__}")
+        ev = self.events
+        if ev.ndim != 2 or ev.shape[0] == 0:
+            raise ValueError(f"demonstration {self.label!r}: events must be a non-empty (T, D) "
+                             f"array, got shape {ev.shape}")
+        if ev.shape[1] != self.layout.dim:
+            raise ValueError(f"demonstration {self.label!r}: events have {ev.shape[1]} dimensions "
+                             f"but the layout has {self.layout.dim}")
+        if not np.all(np.isfinite(ev)):
+            raise ValueError(f"demonstration {self.label!r}: events hold NaN or inf")
+        if self.step_labels is not None and len(self.step_labels) != ev.shape[0]:
+            raise ValueError(f"demonstration {self.label!r}: {len(self.step_labels)} step labels "
+                             f"for {ev.shape[0]} events")
+
+    def __len__(self) -> int:
+        return int(self.events.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Seconds covered by the events."""
+        return len(self) / self.rate
+
+    @property
+    def actions(self) -> np.ndarray:
+        """``(T, n_action)``: the action part ``u_{t-1}`` of each event."""
+        return self.events[:, self.layout.action]
+
+    @property
+    def observations(self) -> np.ndarray:
+        """``(T, D - n_action)``: the observation part ``y_t`` of each event."""
+        return self.events[:, self.layout.sensors]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Demonstration):
+            return NotImplemented
+        return (self.label == other.label and self.layout == other.layout
+                and self.rate == other.rate and self.step_labels == other.step_labels
+                and self.events.shape == other.events.shape
+                and bool(np.array_equal(self.events, other.events)))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None) -> Demonstration:
+    """Keep an event only when the action changes or the observation leaves the cone of
+    the last kept event (SPEC section 6, event timing); the first event is always kept.
+
+    ``eps`` are the half-widths per dimension (default the layout's suggested widths).
+    The result keeps the nominal ``rate`` of the stream it was taken from.
+    """
+    widths = np.asarray(demo.layout.eps if eps is None else eps, dtype=float)
+    if widths.shape != (demo.layout.dim,):
+        raise ValueError(f"eps must have {demo.layout.dim} widths, got shape {widths.shape}")
+    ev = demo.events
+    act, sen = demo.layout.action, demo.layout.sensors
+    keep = [0]
+    for t in range(1, len(ev)):
+        last = ev[keep[-1]]
+        if not np.array_equal(ev[t, act], last[act]) or \
+                np.any(np.abs(ev[t, sen] - last[sen]) > widths[sen]):
+            keep.append(t)
+    labels = None if demo.step_labels is None else [demo.step_labels[t] for t in keep]
+    return Demonstration(label=demo.label, events=ev[keep], layout=demo.layout, rate=demo.rate,
+                         step_labels=labels)
+
+
+def save_demonstrations(path: str | os.PathLike, demos: Iterable[Demonstration]) -> Path:
+    """Write demonstrations to one ``.npz`` file (format in the module docstring)."""
+    demos = list(demos)
+    if not demos:
+        raise ValueError("save_demonstrations needs at least one demonstration")
+    meta: dict[str, Any] = {"count": len(demos), "demonstrations": []}
+    arrays: dict[str, np.ndarray] = {}
+    for i, d in enumerate(demos):
+        if not isinstance(d, Demonstration):
+            raise TypeError(f"item {i} is a {type(d).__name__}, not a Demonstration")
+        meta["demonstrations"].append({"label": d.label, "rate": float(d.rate),
+                                       "layout": d.layout.to_json(),
+                                       "step_labels": d.step_labels is not None})
+        arrays[f"events_{i}"] = np.asarray(d.events, dtype=np.float64)
+        if d.step_labels is not None:
+            arrays[f"step_labels_{i}"] = np.array(d.step_labels, dtype=np.str_)
+    return save_arrays(path, KIND, VERSION, meta, arrays)
+
+
+def load_demonstrations(path: str | os.PathLike) -> list[Demonstration]:
+    """Read demonstrations written by :func:`save_demonstrations`.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    FileFormatError
+        The file is corrupt, of another kind, or its content is inconsistent.
+    """
+    meta, arrays = load_arrays(path, KIND, (VERSION,))
+    try:
+        entries = meta["demonstrations"]
+        if len(entries) != meta["count"]:
+            raise ValueError(f"header lists {len(entries)} demonstrations but count is "
+                             f"{meta['count']}")
+        out = []
+        for i, entry in enumerate(entries):
+            labels = arrays[f"step_labels_{i}"].tolist() if entry["step_labels"] else None
+            out.append(Demonstration(label=entry["label"], events=arrays[f"events_{i}"],
+                                     layout=EventLayout.from_json(entry["layout"]),
+                                     rate=entry["rate"], step_labels=labels))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise FileFormatError(f"{path}: inconsistent demonstrations file: {exc}") from exc
+    return out
