@@ -427,6 +427,27 @@ class DiscretePSL:
         hist += as_events(history, what="history", min_len=0)
         return self._predict_node(self._deepest(hist, len(hist) - 1))
 
+    def explain(self, history: Sequence[Hashable], event: Hashable) -> int | None:
+        """The hypothesis selected to explain ``event`` after ``history`` (PSLH, Paper V).
+
+        Among the hypotheses whose body ends the history and whose head is ``event``,
+        the longest (a body holds one hypothesis per head, so this is unique); its
+        index in :attr:`hypotheses`, or ``None`` when no matching hypothesis has
+        that head.
+        """
+        hist = [_START]
+        hist += as_events(history, what="history", min_len=0)
+        i = len(hist) - 1
+        node = self._root.get(hist[i])
+        found = None
+        while node is not None:
+            h = node[1].get(event)
+            if h is not None:
+                found = h
+            i -= 1
+            node = node[0].get(hist[i])
+        return found
+
     def evaluate(self, seq: Sequence[Hashable]) -> DiscreteTrace:
         """Predict every next event of ``seq`` from its own past, without learning.
 

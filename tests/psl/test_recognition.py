@@ -128,3 +128,40 @@ def test_recognition_error_definition():
         template(["a", "c"], ["a", "b"])
     with pytest.raises(ValueError, match="must both be"):
         recognition_error(truth[:2], truth)
+
+
+def test_psle_and_pslh_with_discrete_libraries():
+    from hpsl.psl import DiscretePSL
+
+    patterns = {"up": "ABCD", "down": "DCBA", "zig": "ACBD"}
+    segments = ["up", "zig", "down", "up"]
+    stream = [patterns[s][i % 4] for s in segments for i in range(40)]
+    labels = [s for s in segments for _ in range(40)]
+    truth = template(labels, list(patterns))
+    alone, together = {}, DiscretePSL()
+    for name, p in patterns.items():
+        lib = DiscretePSL()
+        lib.learn(list(p * 10))
+        alone[name] = lib
+        together.learn(list(p * 10))
+    psle = psle_responsibilities(alone, stream, nu=8)
+    pslh = pslh_responsibilities(together, {n: [list(p * 10)] for n, p in patterns.items()},
+                                 stream, nu=8)
+    # measured: PSLE 0.185, PSLH 0.112 (uniform guess 0.444)
+    assert recognition_error(psle, truth) < 0.2
+    assert recognition_error(pslh, truth) < 0.15
+    for i, name in enumerate(segments):
+        half = pslh[i * 40 + 20:(i + 1) * 40]
+        assert np.all(np.array(list(patterns))[half.argmax(axis=1)] == name)
+
+
+def test_discrete_explain_picks_the_longest_right_hypothesis():
+    from hpsl.psl import DiscretePSL
+
+    d = DiscretePSL()
+    d.learn(list("ABCCABCCABCC"))
+    text = [f"{''.join(h.body)}>{h.head}" for h in d.hypotheses]
+    assert text[d.explain(list("ABC"), "C")] == "BC>C"
+    assert text[d.explain(list("BCC"), "A")] == "CC>A"
+    assert text[d.explain(list("C"), "A")] == "C>A"
+    assert d.explain(list("AB"), "A") is None
