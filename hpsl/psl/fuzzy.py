@@ -617,6 +617,23 @@ class FuzzyPSL:
         return None
 
     # ------------------------------------------------------------------ learning
+    def _exists(self, alphas: list[np.ndarray], parent: int, cond: np.ndarray,
+                head: np.ndarray) -> bool:
+        """Whether the hypothesis (parent, cond) => head is in the library already.
+
+        As in discrete PSL, a hypothesis is never added twice. It can only exist among
+        this step's matches (its condition equals the event, so it matched); this
+        happens when it was learned in another context and has no confidence in the
+        active one yet — the confidence update then gives it one instead.
+        """
+        level = 0 if parent < 0 else int(self._length.data[parent])
+        if level >= len(alphas):
+            return False
+        ids = self._levels[level].ids.data[np.flatnonzero(alphas[level])]
+        same = (self._parent.data[ids] == parent) & np.all(self._cond.data[ids] == cond, axis=1) \
+            & np.all(self._head.data[ids] == head, axis=1)
+        return bool(same.any())
+
     def learn(self, events, context: str = "default") -> LearningTrace:
         """Learn one demonstration under one context (``λ = 1`` for it, 0 for the rest).
 
@@ -654,14 +671,16 @@ class FuzzyPSL:
             if fit_best < alpha_hat:
                 fitting = np.flatnonzero((w > 0.0) & (head_fit >= alpha_hat)) if ids.size else ()
                 if len(fitting) == 0:
-                    new_idx = self._add_hypothesis(None, ev[t], ev[t + 1])
-                    new_alpha = 1.0
+                    if not self._exists(alphas, -1, ev[t], ev[t + 1]):
+                        new_idx = self._add_hypothesis(None, ev[t], ev[t + 1])
+                        new_alpha = 1.0
                 else:
                     j = fitting[int(np.argmax(w[fitting]))]
                     hbar = int(ids[j])
                     conf = self._num[hbar, k] / self._den[hbar, k] if self._den[hbar, k] > 0 else 0.0
                     older = t - int(self._length.data[hbar])
-                    if conf < saturation and older >= 0:
+                    if conf < saturation and older >= 0 and \
+                            not self._exists(alphas, hbar, ev[older], ev[t + 1]):
                         new_idx = self._add_hypothesis(hbar, ev[older], ev[t + 1])
                         new_alpha = float(alpha[j])
             # confidence update (SPEC section 3) of every hypothesis that matched

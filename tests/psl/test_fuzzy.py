@@ -328,3 +328,18 @@ def test_root_grid_index_gives_exactly_the_full_scan(conjunction, floor):
         assert len(indexed) == len(full)
         for a, b in zip(indexed, full):
             np.testing.assert_array_equal(a, b)
+
+
+def test_library_is_shared_between_contexts():
+    # the same behavior learned under a second context adds no duplicate hypotheses:
+    # the existing ones gain confidence in the new context instead
+    psl = FuzzyPSL(0.5)
+    psl.learn(PAT_A, context="up")
+    before = library_text_numeric(psl)
+    psl.learn(PAT_A, context="again")
+    assert library_text_numeric(psl) == before
+    assert all(h.confidence("again") == 1.0 for h in psl.hypotheses)
+
+
+def library_text_numeric(psl):
+    return [(tuple(h.body.ravel()), tuple(h.head)) for h in psl.hypotheses]
