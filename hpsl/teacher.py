@@ -191,6 +191,7 @@ class _Recorder:
         self.env, self.imp, self.rng = env, imperfection, rng
         self.events = [first_event]
         self.labels = [first_label]
+        self.poses = [env.pose]
         delay = int(round(imperfection.reaction_delay / env.dt))
         self.seen = deque([env.pose], maxlen=delay + 1)  # what the teacher perceives
         self.err_v = 0.0
@@ -225,7 +226,8 @@ class _Recorder:
         event = self.env.step(robot.from_unicycle(v, omega))
         self.events.append(event)
         self.labels.append(label)
-        self.seen.append(self.env.pose)
+        self.poses.append(self.env.pose)
+        self.seen.append(self.poses[-1])
         return event
 
 
@@ -255,6 +257,8 @@ class Teacher:
         self.imperfection = imperfection if imperfection is not None else Imperfection()
         self._seeds = np.random.SeedSequence(seed)
         self._planners: dict[tuple, GridPlanner] = {}
+        #: true poses ``(T, 3)`` along the last demonstration, one per event
+        self.last_poses: np.ndarray | None = None
 
     # -- public ---------------------------------------------------------------------------
     def demonstrate(self, behavior: Behavior, start: Any = None,
@@ -279,6 +283,7 @@ class Teacher:
         rec = _Recorder(env, self.imperfection, rng, first, behavior.script[0].label)
         for segment in behavior.script:
             self._play(segment, rec)
+        self.last_poses = np.array(rec.poses)
         return Demonstration(label=behavior.name, events=np.array(rec.events),
                              layout=env.layout, rate=1.0 / env.dt, step_labels=rec.labels)
 

@@ -1,0 +1,131 @@
+"""The scripted teacher: reaches its goals, labels its steps, is seeded, drives DART too."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hpsl.robots import KheperaLike
+from hpsl.teacher import (Behavior, GoTo, Imperfection, Teacher, TeacherFailed,
+                          apartment_behaviors, corridor_tasks, record)
+from hpsl.worlds import Box, FakeWorld, apartment, corridor
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return FakeWorld(apartment(), seed=0)
+
+
+def _regions_visited(desc, poses):
+    seq = []
+    for x, y, _ in poses:
+        r = desc.region_at(x, y)
+        if r is not None and (not seq or seq[-1] != r):
+            seq.append(r)
+    return seq
+
+
+def test_to_tv_demonstration_reaches_the_tv(flat):
+    teacher = Teacher(flat, seed=1)
+    demo = teacher.demonstrate(apartment_behaviors()["ToTV"], start="2")
+    assert demo.label == "ToTV" and demo.rate == 20.0 and demo.layout == flat.layout
+    assert demo.step_labels == ("ToTV",) * len(demo)
+    assert flat.description.region("1").contains(*flat.pose[:2])
+    assert abs(flat.pose[2] - math.pi / 2) < 0.15  # facing the TV
+    np.testing.assert_array_equal(demo.events[0, :2], [0.0, 0.0])
+    assert teacher.last_poses.shape == (len(demo), 3)
+    assert 5.0 < demo.duration < 60.0
+
+
+def test_to_kitchen_goes_left_through_the_corridor_then_right_to_the_kitchen(flat):
+    teacher = Teacher(flat, seed=2)
+    teacher.demonstrate(apartment_behaviors()["ToKitchen"], start="7")
+    visited = _regions_visited(flat.description, teacher.last_poses)
+    assert visited[0] == "7" and visited[-1] == "2"
+    assert visited.index("6") < visited.index("5")
+    assert abs(flat.pose[2] - math.pi / 2) < 0.15  # turned around
+
+
+def test_serve_circles_the_table_clockwise_through_8(flat):
+    teacher = Teacher(flat, seed=3)
+    teacher.demonstrate(apartment_behaviors()["Serve"], start="2")
+    poses = teacher.last_poses
+    assert "8" in _regions_visited(flat.description, poses)
+    # clockwise seen from above: the angle around the table's centre decreases
+    angle = np.unwrap(np.arctan2(poses[:, 1] - 4.0, poses[:, 0] - 9.0))
+    assert angle[-1] - angle[0] < -1.8 * math.pi
+    assert flat.description.region("2").contains(*flat.pose[:2])
+
+
+def test_same_seed_same_demonstration_and_starts_vary(flat):
+    b = apartment_behaviors()["Wake"]
+    a1 = Teacher(flat, seed=5).demonstrations(b, n=2)
+    a2 = Teacher(flat, seed=5).demonstrations(b, n=2)
+    assert a1 == a2
+    assert not np.array_equal(a1[0].events[:5], a1[1].events[:5])  # varied starts
+    c = Teacher(flat, seed=6).demonstrations(b, n=1)
+    assert c[0] != a1[0]
+
+
+def test_imperfect_speeds_are_quantized_and_hesitations_stop_the_robot(flat):
+    imp = Imperfection(levels=10, hesitation_rate=0.5, speed_noise=0.2)
+    demo = Teacher(flat, imperfection=imp, seed=7).demonstrate(
+        apartment_behaviors()["ToTV"], start="5")
+    v, w = demo.actions[:, 0], demo.actions[:, 1]
+    np.testing.assert_allclose(v / 0.08, np.round(v / 0.08), atol=1e-9)
+    np.testing.assert_allclose(w / 0.12, np.round(w / 0.12), atol=1e-9)
+    moving = np.flatnonzero(np.abs(v) > 0)
+    inner = (np.abs(v[moving[0]:moving[-1]]) == 0) & (w[moving[0]:moving[-1]] == 0)
+    assert inner.sum() >= 6  # at least one hesitation of >= 0.3 s on the way
+
+
+def test_a_perfect_teacher_drives_straight_to_a_point():
+    env = FakeWorld(apartment(), seed=0)
+    b = Behavior("line", [GoTo((10.0, 2.35), "line", tolerance=0.05)], starts=("4",))
+    start = np.array([10.95, 2.35, math.pi])
+    Teacher(env, imperfection=Imperfection.none(), seed=0).demonstrate(b, start=start)
+    assert np.linalg.norm(env.pose[:2] - [10.0, 2.35]) < 0.05
+
+
+def test_unreachable_goal_fails_clearly():
+    env = FakeWorld(apartment(), seed=0)
+    b = Behavior("into_the_wall", [GoTo((5.0, 6.0), "x")], starts=("4",))  # a closed pocket
+    with pytest.raises(TeacherFailed, match="no route"):
+        Teacher(env, seed=0).demonstrate(b)
+
+
+def test_teacher_needs_a_world_environment():
+    with pytest.raises(TypeError, match="needs an environment with 'robot'"):
+        Teacher(object())
+
+
+def test_load_transport_unload_labels_the_three_skills_in_order():
+    env = FakeWorld(corridor(), robot=KheperaLike(), seed=0)
+    teacher = Teacher(env, seed=4)
+    demo = teacher.demonstrate(corridor_tasks()["LoadTransportUnload"])
+    labels = demo.step_labels
+    order = [labels[0]] + [b for a, b in zip(labels, labels[1:]) if a != b]
+    assert order == ["load", "corridor", "unload"]
+    (parcel,) = env.objects  # loaded at the top, unloaded and pushed onto the pile
+    assert env.description.region("pile").contains(*parcel.center)
+    assert abs(abs(env.pose[2]) - math.pi) < 0.15  # turned to go for another object
+    symbols = env.robot.symbols(demo.events)  # the discrete setting
+    assert len(symbols) == 2 * len(demo) - 1
+
+
+def test_record_makes_n_demonstrations_per_behavior():
+    env = FakeWorld(corridor(), robot=KheperaLike(), seed=0)
+    tasks = corridor_tasks()
+    demos = record(env, [tasks["Load"], tasks["Unload"]], n=2, seed=0)
+    assert [d.label for d in demos] == ["Load", "Load", "Unload", "Unload"]
+    assert all(isinstance(o, Box) for o in env.objects)
+
+
+def test_teacher_drives_the_dart_world_to_the_goal():
+    pytest.importorskip("dartpy")
+    from hpsl.worlds.dart import DartWorld
+
+    env = DartWorld(apartment(), seed=0)
+    demo = Teacher(env, seed=1).demonstrate(apartment_behaviors()["Wake"], start="3")
+    assert env.description.region("5").contains(*env.pose[:2])
+    assert demo.layout == env.layout and len(demo) > 100

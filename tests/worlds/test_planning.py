@@ -1,0 +1,40 @@
+"""The grid route planner: collision-free, around obstacles, clear when blocked."""
+
+import numpy as np
+import pytest
+
+from hpsl.worlds import Box, WorldDescription, apartment, room
+from hpsl.worlds.geometry import BoxSet, disc_overlaps
+from hpsl.worlds.planning import GridPlanner, NoRoute
+
+
+def _room_with(box):
+    r = room(6.0, 4.0)
+    return WorldDescription(name="room", bounds=r.bounds, boxes=r.boxes + (box,))
+
+
+def test_route_goes_around_a_box_and_keeps_clear_of_it():
+    desc = _room_with(Box("block", (3.0, 2.0), (1.0, 2.2, 1.0)))
+    planner = GridPlanner(desc, radius=0.3)
+    route = planner.route((1.0, 2.0, 0.0), (5.0, 2.0))
+    np.testing.assert_allclose(route[-1], [5.0, 2.0])
+    boxes = BoxSet.of(desc.boxes)
+    assert not any(disc_overlaps(boxes, p, 0.3, 0.0, 1.0) for p in route)
+    assert np.abs(route[:, 1] - 2.0).max() > 1.1 + 0.3  # it had to leave the straight line
+    steps = np.linalg.norm(np.diff(route, axis=0), axis=1)
+    assert steps.max() < 0.15  # consecutive cells
+
+
+def test_blocked_goal_raises_no_route():
+    desc = _room_with(Box("divider", (3.0, 2.0), (0.2, 4.0, 1.0)))
+    planner = GridPlanner(desc, radius=0.3)
+    with pytest.raises(NoRoute, match="no route"):
+        planner.route((1.0, 2.0), (5.0, 2.0))
+
+
+def test_apartment_areas_are_connected():
+    desc = apartment()
+    planner = GridPlanner(desc, radius=0.3)
+    for a, b in [("7", "2"), ("3", "5"), ("4", "1"), ("2", "8")]:
+        route = planner.route(desc.resolve_start(a), desc.region(b).center)
+        assert desc.region(b).contains(*route[-1])
