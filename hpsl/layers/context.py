@@ -7,9 +7,12 @@ and turns them into the responsibility ``λ_t`` with
 prior of its next prediction (top-down), and a layer above reads it as evidence
 (bottom-up).
 
-When a layer above publishes a prior of its own (a responsibility predictor), the
-prior of the Bayesian update is the mixture ``(1 - w) λ_{t-1} + w π_above`` with
-``w = top_down``.
+When a layer above predicts the next context (a responsibility predictor such as
+:class:`hpsl.layers.PSLContextLayer`, whose message carries ``predicted_next``),
+that context keeps at least the share ``top_down`` of the prior of the Bayesian
+update. Between context layers only the prediction goes down, not the upper
+layer's copy of the present: the layer above samples the one below at a coarser
+period, and mixing its older ``λ`` back in would only slow every switch down.
 
 :class:`ContextLayerBase` holds what every context layer shares (the wiring to the
 layers below and above, the context names learned from the demonstrations, the
@@ -53,12 +56,12 @@ class ContextParams:
     floor
         Smallest share any context keeps, so that it can recover.
     top_down
-        Weight ``w`` of the prior from the layer above in the mixture with ``λ_{t-1}``.
+        Smallest share of the prior kept by the context the layer above predicts next.
     """
 
     sigma2: float = attrs.field(default=5.0, validator=_positive)
     floor: float = attrs.field(default=1e-3, validator=_unit("floor"))
-    top_down: float = attrs.field(default=0.5, validator=_unit("top_down"))
+    top_down: float = attrs.field(default=0.1, validator=_unit("top_down"))
 
 
 class ContextState(LayerState):
@@ -80,6 +83,23 @@ class ContextState(LayerState):
 def _normalised(p: np.ndarray) -> np.ndarray:
     total = float(p.sum())
     return p / total if total > 0 else np.full(len(p), 1.0 / len(p))
+
+
+def keep_share(p: np.ndarray, k: int, share: float) -> np.ndarray:
+    """``p`` normalised, with entry ``k`` lifted to at least ``share`` (the others scaled to make room).
+
+    A floor rather than a fixed shift: moving ``share`` onto ``k`` every tick would
+    outweigh the evidence for the present context (0.1 nats a tick at ``σ² = 5``)
+    and a predicted switch would come true by itself.
+    """
+    q = _normalised(np.asarray(p, dtype=float))
+    if q[k] >= share:
+        return q
+    rest = 1.0 - q[k]
+    if rest > 0:
+        q = q * ((1.0 - share) / rest)
+    q[k] = share
+    return q
 
 
 class ContextLayerBase(LayerBase):
@@ -166,13 +186,14 @@ class ContextLayerBase(LayerBase):
         return out
 
     def _with_top_down(self, state: ContextState, base: np.ndarray, inputs: Inputs) -> np.ndarray:
-        """Mix ``base`` with the prior from the layer above, when there is one."""
+        """``base`` with the context the layer above predicts next kept at ``top_down`` or more."""
         msg = inputs.get(self.above.name) if self.above is not None else None
-        if msg is None:
+        if msg is None or msg.predicted_next is None:
             return base
-        pi = _normalised(self._aligned(state, msg.contexts, msg.lam, f"the prior on {self.above.name!r}"))
-        w = self.params.top_down
-        return (1.0 - w) * base + w * pi
+        if msg.predicted_next not in state.contexts:
+            raise KeyError(f"{self.name!r}: the layer above predicts context {msg.predicted_next!r}, "
+                           f"unknown here (known: {state.contexts})")
+        return keep_share(base, state.contexts.index(msg.predicted_next), self.params.top_down)
 
     def _publish(self, state: ContextState, tick: int, predicted_next: str | None = None) -> Outputs:
         dominant = state.contexts[int(np.argmax(state.lam))] if len(state.contexts) else ""

@@ -11,8 +11,8 @@ share ``bias`` of the distribution (the others are scaled down to make room). Ov
 the biased distribution is the prior of the same Bayesian update the Bayesian
 context layer makes, so the predicted context never sinks to the floor and wins
 quickly once its evidence arrives. Over another context layer (layer 3 and up) the
-evidence is that layer's ``λ``, and the biased distribution is published down as
-its prior. Both positions use the same topics as :class:`BayesianContextLayer`, so
+evidence is that layer's ``λ``; the layer below reads the prediction ``c*`` from
+the published message (``predicted_next``) and keeps it alive the same way. Both positions use the same topics as :class:`BayesianContextLayer`, so
 the two swap in one line.
 
 Training sequences: demonstrations with ``step_labels`` each give the run-length
@@ -29,7 +29,7 @@ import attrs
 import numpy as np
 
 from hpsl.layers.base import Inputs, Outputs
-from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _positive, _unit
+from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _positive, _unit, keep_share
 from hpsl.layers.messages import ContextMatch, Responsibility
 
 __all__ = ["PSLContextLayer", "PSLContextParams", "PSLContextState", "context_sequences"]
@@ -42,7 +42,7 @@ class PSLContextParams:
     Attributes
     ----------
     sigma2, floor, top_down
-        As in :class:`hpsl.layers.ContextParams` (used over a match topic).
+        As in :class:`hpsl.layers.ContextParams` (``sigma2`` and ``floor`` are used over a match topic).
     bias
         Smallest share of ``λ`` the predicted next context keeps.
     dominance
@@ -53,7 +53,7 @@ class PSLContextParams:
 
     sigma2: float = attrs.field(default=5.0, validator=_positive)
     floor: float = attrs.field(default=1e-3, validator=_unit("floor"))
-    top_down: float = attrs.field(default=0.5, validator=_unit("top_down"))
+    top_down: float = attrs.field(default=0.1, validator=_unit("top_down"))
     bias: float = attrs.field(default=0.1, validator=_unit("bias"))
     dominance: float = attrs.field(default=0.6, validator=_unit("dominance"))
     max_length: int | None = None
@@ -122,22 +122,10 @@ class PSLContextLayer(ContextLayerBase):
         super().train(state, demonstrations)
 
     def _biased(self, state: PSLContextState, p: np.ndarray) -> np.ndarray:
-        """Keep at least a share ``bias`` on the predicted next context.
-
-        A floor rather than a fixed shift: a shift of ``bias`` every tick would
-        outweigh the evidence for the present context (0.1 nats a tick at
-        ``σ² = 5``) and the prediction would come true by itself.
-        """
+        """Keep at least a share ``bias`` on the context this layer predicts next."""
         if state.predicted_next is None:
             return p
-        q = _normalised(np.asarray(p, dtype=float))
-        k = state.contexts.index(state.predicted_next)
-        if q[k] >= self.params.bias:
-            return q
-        rest = 1.0 - q[k]
-        q = q * ((1.0 - self.params.bias) / rest) if rest > 0 else q
-        q[k] = self.params.bias
-        return q
+        return keep_share(p, state.contexts.index(state.predicted_next), self.params.bias)
 
     def step(self, state: PSLContextState, tick: int, inputs: Inputs) -> Outputs:
         self._check_ready(state)

@@ -1,0 +1,107 @@
+"""Observation layer: the contract, predictions and per-context matches, fuzzy and discrete."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hpsl.bus import Topic
+from hpsl.layers import (ContextMatch, EventPrediction, ObservationLayer, ObservationParams, Responsibility,
+                         RobotEvent)
+from hpsl.testing import ContractError, check_contract, rotation_demonstrations, rotation_events
+
+PRIOR = Topic("context/responsibility", Responsibility)
+
+
+def layer(learner="fuzzy", prior=True):
+    obs = ObservationLayer(ObservationParams(eps=0.3, learner=learner))
+    return obs.connect(Topic("robot/event", RobotEvent), PRIOR if prior else None)
+
+
+def feed(events, prior=None):
+    def at(tick):
+        out = {"robot/event": RobotEvent(tick=tick, source="robot", event=events[tick], time=float(tick))}
+        if prior is not None:
+            out["context/responsibility"] = Responsibility(tick=tick, source="context", contexts=("ccw", "cw"),
+                                                           lam=prior, dominant="ccw")
+        return out
+    return at
+
+
+@pytest.mark.parametrize("learner", ["fuzzy", "discrete"])
+def test_contract(learner):
+    report = check_contract(layer(learner), feed(rotation_events(1, 30), prior=[0.7, 0.3]),
+                            demonstrations=rotation_demonstrations(), ticks=30)
+    assert report.steps == 30
+    assert report.published == {"observation/prediction": 30, "observation/match": 30}
+
+
+@pytest.mark.parametrize("learner", ["fuzzy", "discrete"])
+def test_matches_tell_the_direction_and_the_prior_picks_the_prediction(learner):
+    obs = layer(learner)
+    state = obs.new_state(0)
+    obs.train(state, rotation_demonstrations())
+    ccw = rotation_events(1, 12)
+    out = None
+    for tick in range(12):
+        out = obs.step(state, tick, feed(ccw, prior=[0.9, 0.1])(tick))
+    match = out["observation/match"]
+    assert isinstance(match, ContextMatch) and match.contexts == ("ccw", "cw")
+    np.testing.assert_allclose(match.match, [1.0, 0.0])
+    pred = out["observation/prediction"]
+    assert isinstance(pred, EventPrediction)
+    # with the prior on "ccw" the next event is the next point counter-clockwise (the discrete
+    # learner predicts the center of the point's quantisation cell, within half a cell)
+    tol = 1e-9 if learner == "fuzzy" else 0.15
+    np.testing.assert_allclose(pred.event, rotation_events(1, 13)[12], atol=tol)
+    assert pred.error == pytest.approx(0.0, abs=tol / 0.3)
+    assert pred.trust > 0.5 and pred.library_size > 0
+    # the same history under a prior on "cw" predicts the clockwise neighbour
+    state.reset()
+    for tick in range(12):
+        out = obs.step(state, tick, feed(ccw, prior=[0.1, 0.9])(tick))
+    np.testing.assert_allclose(out["observation/prediction"].event, ccw[10], atol=tol)
+    assert out["observation/prediction"].error > 1.0  # the last cw prediction missed
+
+
+def test_first_tick_has_no_evidence_and_no_prior_means_equal_weights():
+    obs = layer(prior=False)
+    assert [i.topic.name for i in obs.inputs] == ["robot/event"]
+    state = obs.new_state(0)
+    obs.train(state, rotation_demonstrations())
+    out = obs.step(state, 0, feed(rotation_events(1, 1))(0))
+    np.testing.assert_array_equal(out["observation/match"].match, [0.0, 0.0])
+    assert out["observation/prediction"].error is None
+
+
+def test_eps_comes_from_the_layout_or_must_be_given():
+    obs = ObservationLayer()
+    with pytest.raises(ValueError, match="give eps explicitly"):
+        obs.train(obs.new_state(), rotation_demonstrations())
+    with pytest.raises(ValueError, match="eps must be finite and > 0"):
+        ObservationParams(eps=[0.3, -1.0])
+    with pytest.raises(ValueError, match="learner"):
+        ObservationParams(learner="neural")
+    with pytest.raises(TypeError, match="parameters must be a ObservationParams"):
+        ObservationLayer(params={"eps": 0.3})
+
+
+def test_wrong_event_dimension_is_reported():
+    obs = layer()
+    state = obs.new_state(0)
+    obs.train(state, rotation_demonstrations())
+    with pytest.raises(ValueError):
+        obs.step(state, 0, {"robot/event": RobotEvent(tick=0, source="robot", event=[1.0, 0.0, 0.0], time=0.0),
+                            "context/responsibility": None})
+
+
+def test_contract_check_catches_a_layer_that_forgets_its_reset():
+    class Forgetful(ObservationLayer):
+        def new_state(self, seed=None):
+            state = super().new_state(seed)
+            state._clear_running = lambda: None  # reset keeps the history
+            return state
+
+    bad = Forgetful(ObservationParams(eps=0.3)).connect(Topic("robot/event", RobotEvent), None)
+    with pytest.raises(ContractError, match="reset"):
+        check_contract(bad, feed(rotation_events(1, 10)), demonstrations=rotation_demonstrations(), ticks=10)

@@ -1,0 +1,222 @@
+"""Stack: composing, training, running on the fake world, swapping, failures."""
+
+from __future__ import annotations
+
+import attrs
+import numpy as np
+import pytest
+
+from hpsl.bus import LayerError, MessageRecorder, Topic, WiringError, messages_equal
+from hpsl.layers import (BayesianContextLayer, ContextMatch, LayerBase, ObservationLayer, ObservationParams,
+                         PSLContextLayer, Responsibility, RobotEvent)
+from hpsl.modules import default_modules
+from hpsl.stack import Replay, Stack
+from hpsl.testing import record_demonstration, rotation_demonstrations, rotation_events
+from hpsl.worlds import FakeWorld, room
+
+
+WANDER_START, SPIN_START = (1.5, 2.0, 0.0), (4.5, 1.5, 1.5)
+
+
+def wander(event, tick):
+    ahead = event[2 + 8:2 + 12].min()  # the middle beams of 20 over 270 degrees
+    return np.array([0.3, 0.8 if ahead < 1.2 else 0.0])
+
+
+def spin(event, tick):
+    return np.array([0.0, 0.8])
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return [record_demonstration(FakeWorld(room(), seed=1), wander, 150, "wander", seed=1, start=WANDER_START),
+            record_demonstration(FakeWorld(room(), seed=2), spin, 80, "spin", seed=2, start=SPIN_START)]
+
+
+def two_layer():
+    return Stack([ObservationLayer(), BayesianContextLayer()], default_modules())
+
+
+def test_composes_in_one_line_and_wires_the_hierarchy():
+    stack = two_layer()
+    assert stack.wiring.order == ("robot", "observation", "context", "inverse", "fallback", "arbiter", "forward")
+    obs = stack["observation"]
+    assert [(i.topic.name, i.delayed) for i in obs.inputs] == [("robot/event", False), ("context/responsibility", True)]
+    assert [(i.topic.name, i.delayed) for i in stack["context"].inputs] == [("observation/match", False)]
+    assert [(i.topic.name, i.delayed) for i in stack.source.inputs] == [("arbiter/command", True)]
+    dot = stack.to_dot()
+    assert '"context" -> "observation" [label="context/responsibility (t-1)", style=dashed];' in dot
+    assert '"arbiter" -> "robot" [label="arbiter/command (t-1)", style=dashed];' in dot
+
+
+def test_runs_closed_loop_on_the_fake_world(demos):
+    stack = two_layer().train(demos)
+    recorder = MessageRecorder()
+    result = stack.run(FakeWorld(room(), seed=5), 120, sinks=[recorder], seed=3, start=(1.6, 2.1, 0.1))
+    assert result.events.shape == (120, 22) and result.commands.shape == (120, 2)
+    assert result.poses.shape == (120, 3)
+    assert result.responsibility["context"].shape == (120, 2)
+    np.testing.assert_allclose(result.responsibility["context"].sum(axis=1), 1.0)
+    assert result.contexts["context"] == ("wander", "spin")
+    # the command decided at tick t is the action part of the event at t+1 (clipped by the robot)
+    sent = np.array([m.command for m in recorder["arbiter/command"]])
+    np.testing.assert_allclose(result.events[1:, :2], np.clip(sent[:-1], [-0.8, -1.2], [0.8, 1.2]), atol=1e-12)
+    for topic in ("robot/event", "robot/pose", "robot/scan", "observation/prediction", "observation/match",
+                  "context/responsibility", "inverse/command", "fallback/command", "arbiter/command",
+                  "forward/expected"):
+        assert len(recorder[topic]) == 120, topic
+    # started near the wander demonstration's start, the robot recognises and reproduces it
+    chosen = [m.chosen for m in recorder["arbiter/command"]]
+    assert chosen.count("inverse") == 120
+    assert result.dominant("context") == ["wander"] * 120
+    assert result.bumps == 0
+    assert np.linalg.norm(result.poses[-1, :2] - result.poses[0, :2]) > 1.5
+    # started where spinning was shown, it spins: context "spin", little travel
+    spun = stack.run(FakeWorld(room(), seed=5), 60, seed=3, start=SPIN_START)
+    assert spun.dominant("context")[10:] == ["spin"] * 50
+
+
+def test_same_seed_same_run(demos):
+    a = two_layer().train(demos).run(FakeWorld(room(), seed=5), 60, seed=3)
+    b = two_layer().train(demos).run(FakeWorld(room(), seed=5), 60, seed=3)
+    np.testing.assert_array_equal(a.events, b.events)
+    np.testing.assert_array_equal(a.responsibility["context"], b.responsibility["context"])
+
+
+def test_reset_and_snapshot(demos):
+    stack = two_layer().train(demos)
+    before = stack.snapshot()
+    stack.run(FakeWorld(room(), seed=5), 30, seed=0)
+    assert not messages_equal(stack.snapshot()["observation"], before["observation"])
+    stack.reset()
+    after = stack.snapshot()
+    assert messages_equal(after["observation"], before["observation"])
+    assert messages_equal(after["context"], before["context"])
+
+
+def test_replace_swaps_one_layer_in_one_line(demos):
+    stack = two_layer()
+    swapped = stack.replace("context", PSLContextLayer())
+    assert type(swapped.layers[1]) is PSLContextLayer and swapped.layers[1].name == "psl-context"
+    assert [i.topic.name for i in swapped["observation"].inputs] == ["robot/event", "psl-context/responsibility"]
+    result = swapped.train(demos).run(FakeWorld(room(), seed=5), 40, seed=0)
+    assert result.responsibility["psl-context"].shape == (40, 2)
+    discrete = stack.replace("observation", ObservationLayer(ObservationParams(learner="discrete")))
+    assert discrete.train(demos).run(FakeWorld(room(), seed=5), 20).events.shape == (20, 22)
+    with pytest.raises(KeyError, match="no layer or module named 'nothing'"):
+        stack.replace("nothing", PSLContextLayer())
+
+
+def test_three_and_four_layer_stacks_compose_and_run(demos):
+    stack = Stack([ObservationLayer(), BayesianContextLayer(), PSLContextLayer(period=5),
+                   PSLContextLayer(name="psl-context-2", period=20)], default_modules()).train(demos)
+    assert [i.topic.name for i in stack["context"].inputs] == ["observation/match", "psl-context/responsibility"]
+    assert [(i.topic.name, i.delayed) for i in stack["psl-context"].inputs] == [
+        ("context/responsibility", False), ("psl-context-2/responsibility", True)]
+    result = stack.run(FakeWorld(room(), seed=5), 60, seed=0)
+    assert set(result.responsibility) == {"context", "psl-context", "psl-context-2"}
+
+
+def test_periods_are_validated(demos):
+    with pytest.raises(WiringError, match="'psl-context-2' runs every 7 ticks .* runs every 5"):
+        Stack([ObservationLayer(), BayesianContextLayer(), PSLContextLayer(period=5),
+               PSLContextLayer(name="psl-context-2", period=7)])
+
+
+def test_a_bayesian_layer_cannot_sit_over_a_context_layer():
+    with pytest.raises(TypeError, match="must sit directly over the observation layer"):
+        Stack([ObservationLayer(), PSLContextLayer(), BayesianContextLayer(name="top")])
+
+
+def test_duplicate_layer_names_are_refused():
+    with pytest.raises(WiringError, match="two nodes are named 'psl-context'"):
+        Stack([ObservationLayer(), PSLContextLayer(), PSLContextLayer()])
+
+
+def test_modules_need_their_command_topic():
+    with pytest.raises(WiringError, match="'arbiter/command'"):
+        Stack([ObservationLayer()], default_modules()[:1])
+
+
+@attrs.frozen
+class NoParams:
+    pass
+
+
+class Broken(LayerBase):
+    """Reads the matches; fails or misbehaves at a chosen tick."""
+
+    params_type = NoParams
+
+    def __init__(self, how, name="broken"):
+        super().__init__(None, name=name)
+        self.how = how
+
+    @property
+    def inputs(self):
+        return (Topic("observation/match", ContextMatch),)
+
+    @property
+    def outputs(self):
+        return (Topic("broken/out", Responsibility),)
+
+    def step(self, state, tick, inputs):
+        if tick == 3:
+            if self.how == "raise":
+                raise ZeroDivisionError("bad arithmetic")
+            if self.how == "undeclared":
+                return {"elsewhere": None}
+            if self.how == "type":
+                return {"broken/out": RobotEvent(tick=tick, source=self.name, event=[0.0], time=0.0)}
+            if self.how == "tick":
+                return {"broken/out": Responsibility(tick=0, source=self.name, contexts=(), lam=[])}
+        return {"broken/out": Responsibility(tick=tick, source=self.name, contexts=(), lam=[])}
+
+
+@pytest.mark.parametrize("how, text", [
+    ("raise", r"'broken' \(Broken\) failed at tick 3: ZeroDivisionError: bad arithmetic"),
+    ("undeclared", r"'broken' published on 'elsewhere', which it did not declare"),
+    ("type", r"'broken': topic 'broken/out' carries Responsibility, got RobotEvent"),
+    ("tick", r"'broken' published .* must carry tick=3 and source='broken'"),
+])
+def test_a_failing_layer_stops_the_run_with_its_name(how, text):
+    demos = rotation_demonstrations()
+    stack = Stack([ObservationLayer(ObservationParams(eps=0.3))], [Broken(how)], command_topic=None).train(demos)
+    recorder = MessageRecorder()
+    with pytest.raises(LayerError, match=text):
+        stack.run(Replay(rotation_events(1, 10)), 10, sinks=[recorder])
+    assert len(recorder["observation/prediction"]) == 4  # ticks 0..3 ran up to the failure
+
+
+def test_replay_source_and_its_limits():
+    demos = rotation_demonstrations()
+    stack = Stack([ObservationLayer(ObservationParams(eps=0.3)), BayesianContextLayer()]).train(demos)
+    assert stack.command_topic is None
+    with pytest.raises(ValueError, match="fewer than ticks=11"):
+        stack.run(Replay(rotation_events(1, 10)), 11)
+    with pytest.raises(ValueError, match="non-empty"):
+        Replay(np.zeros((0, 2)))
+    with pytest.raises(ValueError, match="NaN"):
+        Replay([[np.nan, 0.0]])
+    with pytest.raises(ValueError, match="ticks must be a positive int"):
+        stack.run(Replay(rotation_events(1, 10)), 0)
+
+
+def test_train_needs_labelled_demonstrations():
+    stack = Stack([ObservationLayer(ObservationParams(eps=0.3)), BayesianContextLayer()])
+    with pytest.raises(ValueError, match="at least one demonstration"):
+        stack.train([])
+
+    @attrs.frozen
+    class Unlabelled:
+        events: np.ndarray
+        label: str = ""
+
+    with pytest.raises(ValueError, match="training 'observation' failed: demonstration #0 has no .label"):
+        stack.train([Unlabelled(np.zeros((5, 2)))])
+
+
+def test_running_untrained_is_a_clear_error():
+    stack = Stack([ObservationLayer(ObservationParams(eps=0.3))])
+    with pytest.raises(LayerError, match="'observation' .*has not been trained"):
+        stack.run(Replay(rotation_events(1, 5)), 5)
