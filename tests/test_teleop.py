@@ -1,0 +1,116 @@
+"""Keyboard teleoperation driven by scripted key presses; live streaming to an .rrd file."""
+
+import argparse
+
+import numpy as np
+import pytest
+
+from hpsl.demos import load_demonstrations
+from hpsl.robots import KompaiLike
+from hpsl.teleop import (Joypad, ScriptedKeys, configure_parser, run, teleoperate)
+from hpsl.worlds import FakeWorld, room
+
+
+def _args(tmp_path, *extra):
+    parser = configure_parser(argparse.ArgumentParser(prog="hpsl teleop"))
+    return parser.parse_args(["--out", str(tmp_path / "demos.npz"), *extra])
+
+
+def test_joypad_steps_and_stops():
+    pad = Joypad(KompaiLike())
+    for key in "www":
+        pad.press(key)
+    assert pad.v == pytest.approx(0.3)
+    for key in "a" * 20:
+        pad.press(key)
+    assert pad.omega == pytest.approx(1.2)  # saturates at the robot's limit
+    pad.press(" ")
+    assert pad.v == 0 and pad.omega == 0
+    assert pad.press("q") is False
+
+
+def test_scripted_keys_drive_the_robot_and_record_a_demonstration():
+    env = FakeWorld(room(6.0, 4.0), robot=KompaiLike(range_noise=0.0), seed=0)
+    # 4 presses of w (0.4 m/s) then 20 periods of holding: 1 s at 0.4 m/s, then stop
+    script = ["w", "w", "w", "w"] + [""] * 20 + [" "] + [""] * 5
+    demo = teleoperate(env, ScriptedKeys(script), label="forward", realtime=False,
+                       start=(1.0, 2.0, 0.0))
+    assert demo.label == "forward" and len(demo) == 1 + len(script)
+    np.testing.assert_allclose(demo.actions[1:5, 0], [0.1, 0.2, 0.3, 0.4])
+    assert np.all(demo.actions[5:25, 0] == 0.4) and np.all(demo.actions[25:, 0] == 0)
+    assert env.pose[0] == pytest.approx(1.0 + 0.05 * (0.1 + 0.2 + 0.3 + 0.4 * 21), abs=1e-9)
+    assert demo.step_labels == ("forward",) * len(demo)
+
+
+def test_q_ends_the_recording_early():
+    env = FakeWorld(room(), seed=0)
+    demo = teleoperate(env, ScriptedKeys("ww..q...."), realtime=False)
+    assert len(demo) == 1 + 4
+
+
+def test_run_records_to_a_file_and_appends(tmp_path, capsys):
+    args = _args(tmp_path, "--world", "room", "--sim", "fake", "--label", "turn")
+    assert run(args, keys=ScriptedKeys("aaa" + "." * 10)) == 0
+    assert run(_args(tmp_path, "--world", "room", "--sim", "fake", "--keys", "ww...")) == 0
+    demos = load_demonstrations(tmp_path / "demos.npz")
+    assert [d.label for d in demos] == ["turn", "teleop"]
+    assert len(demos[0]) == 14 and demos[0].actions[-1, 1] == pytest.approx(3 * 1.2 / 8)
+    assert "holds 2 demonstration(s)" in capsys.readouterr().out
+
+
+def test_run_reports_a_bad_world(tmp_path, capsys):
+    assert run(_args(tmp_path, "--world", "moon", "--sim", "fake", "--keys", "q")) == 2
+    assert "unknown world 'moon'" in capsys.readouterr().err
+
+
+def test_run_on_dart_with_khepera_in_the_corridor(tmp_path):
+    pytest.importorskip("dartpy")
+    args = _args(tmp_path, "--world", "corridor", "--keys", "ww" + "." * 20)
+    assert run(args) == 0
+    (demo,) = load_demonstrations(tmp_path / "demos.npz")
+    assert demo.layout.names[:2] == ("left", "right") and demo.rate == 10.0
+    assert demo.actions[-1].tolist() == pytest.approx([0.02, 0.02])
+
+
+def test_streaming_to_rerun_writes_a_readable_recording(tmp_path):
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "run.rrd"
+    args = _args(tmp_path, "--world", "room", "--sim", "fake", "--rerun", str(rrd),
+                 "--keys", "wwa" + "." * 7)
+    assert run(args) == 0
+    store = RrdReader(rrd).stream().collect()
+    paths = set(store.schema().entity_paths())
+    assert {"/world/boxes", "/world/regions", "/robot/body", "/robot/rays", "/command/v",
+            "/sensors/laser_0"} <= paths
+    summary = store.summary()
+    body = next(line for line in summary.splitlines() if line.startswith("/robot/body "))
+    assert "rows=11" in body  # the first event and ten control periods
+
+
+def test_terminal_keys_read_raw_presses_from_a_pty_and_restore_it():
+    pty = pytest.importorskip("pty")
+    import os
+    import termios
+
+    from hpsl.teleop import TerminalKeys
+
+    master, slave = pty.openpty()
+    with open(slave, "r", closefd=True) as tty_in:
+        before = termios.tcgetattr(slave)
+        with TerminalKeys(tty_in) as keys:
+            assert not termios.tcgetattr(slave)[3] & termios.ICANON  # no Enter needed
+            os.write(master, b"wa q")
+            assert keys.keys(0.2) == ["w", "a", " ", "q"]  # stops at q
+            assert keys.keys(0.01) == []
+        assert termios.tcgetattr(slave) == before
+    os.close(master)
+
+
+def test_terminal_keys_refuse_a_non_terminal(tmp_path):
+    from hpsl.teleop import TerminalKeys
+
+    with open(tmp_path / "f", "w+") as f, pytest.raises(RuntimeError, match="needs a terminal"):
+        with TerminalKeys(f):
+            pass
