@@ -1,0 +1,135 @@
+"""Modules: contract, inverse/forward from the prediction, reactive fallback, arbiter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hpsl.layers import Command, EventPrediction, RobotEvent, RunInfo
+from hpsl.modules import (ArbiterParams, FallbackParams, ForwardModule, InverseParams, PSLInverse, ReactiveFallback,
+                          TrustArbiter)
+from hpsl.robots import EventLayout
+from hpsl.robots.kompai import KompaiLike
+from hpsl.testing import check_contract
+
+ROBOT = KompaiLike()
+INFO = RunInfo(layout=ROBOT.layout, dt=ROBOT.dt, laser_angles=ROBOT.laser_angles)
+D = ROBOT.layout.dim
+
+
+def prediction(tick, event, trust=0.8, observed=None):
+    observed = np.full(D, 2.0) if observed is None else observed
+    return EventPrediction(tick=tick, source="observation", event=event, trust=trust, observed=observed)
+
+
+def prediction_feed(tick):
+    # every third tick there is no prediction
+    event = None if tick % 3 == 2 else np.concatenate([[0.1 * tick, -0.2], np.full(D - 2, 1.0 + tick)])
+    return {"observation/prediction": prediction(tick, event, 0.0 if event is None else 0.7,
+                                                 observed=np.full(D, float(tick)))}
+
+
+def scan_event(ranges, tick=0):
+    return RobotEvent(tick=tick, source="robot", event=np.concatenate([[0.0, 0.0], ranges]), time=0.0)
+
+
+def event_feed(tick):
+    ranges = np.full(D - 2, 3.0)
+    ranges[: tick % 10] = 0.5
+    return {"robot/event": scan_event(ranges, tick)}
+
+
+def command_feed(tick):
+    return {"inverse/command": Command(tick=tick, source="inverse", command=[0.2, 0.1], trust=0.0 if tick % 2 else 0.9),
+            "fallback/command": Command(tick=tick, source="fallback", command=[0.0, 1.0], trust=0.0)}
+
+
+@pytest.mark.parametrize("module, feed", [
+    (PSLInverse(), prediction_feed),
+    (ForwardModule(), prediction_feed),
+    (ReactiveFallback(), event_feed),
+    (TrustArbiter(), command_feed),
+])
+def test_contract(module, feed):
+    report = check_contract(module, feed, info=INFO, ticks=12)
+    assert report.steps == 12 and all(n == 12 for n in report.published.values())
+
+
+def test_inverse_sends_the_action_part_of_the_prediction():
+    inv = PSLInverse(InverseParams(limits=[0.5, 0.1]))
+    state = inv.new_state()
+    inv.start(state, INFO)
+    out = inv.step(state, 4, prediction_feed(4))["inverse/command"]
+    np.testing.assert_allclose(out.command, [0.4, -0.1])  # omega -0.2 clipped to the 0.1 limit
+    assert out.trust == pytest.approx(0.7) and out.source == "inverse"
+    out = inv.step(state, 5, prediction_feed(5))["inverse/command"]
+    np.testing.assert_array_equal(out.command, [0.0, 0.0])
+    assert out.trust == 0.0
+    with pytest.raises(ValueError, match="needs the number of action dimensions"):
+        inv.start(inv.new_state(), RunInfo())
+
+
+def test_forward_publishes_the_expected_observation_and_its_miss():
+    fwd = ForwardModule()
+    state = fwd.new_state()
+    fwd.start(state, INFO)
+    first = fwd.step(state, 0, prediction_feed(0))["forward/expected"]
+    np.testing.assert_array_equal(first.expected, np.full(D - 2, 1.0))
+    assert first.error is None
+    second = fwd.step(state, 1, prediction_feed(1))["forward/expected"]
+    # observed at tick 1 is all 1.0: the tick-0 expectation (1.0) was exact
+    np.testing.assert_array_equal(second.error, np.zeros(D - 2))
+    third = fwd.step(state, 2, prediction_feed(2))["forward/expected"]
+    np.testing.assert_array_equal(third.error, np.full(D - 2, 2.0 - 2.0))  # expected 2.0, observed 2.0
+    assert third.expected is None
+    assert fwd.step(state, 3, prediction_feed(3))["forward/expected"].error is None
+
+
+def fallback_command(ranges):
+    fb = ReactiveFallback()
+    state = fb.new_state()
+    fb.start(state, INFO)
+    return fb.step(state, 0, {"robot/event": scan_event(np.asarray(ranges, dtype=float))})["fallback/command"]
+
+
+def test_fallback_avoids_obstacles():
+    angles = ROBOT.laser_angles
+    free = fallback_command(np.full(20, 5.0))
+    np.testing.assert_allclose(free.command, [0.3, 0.0])
+    assert free.trust == 0.0
+    # a wall ahead: it stops and turns on the spot towards the side with more room (left here)
+    wall = np.where(np.abs(angles) < 0.6, 0.3, 3.0)
+    wall[angles < -0.6] = 1.0
+    v, omega = fallback_command(wall).command
+    assert v == 0.0 and omega == pytest.approx(1.0)
+    # an obstacle on the left at middle distance: slower, turning right
+    left = np.where(angles > 0, 0.6, 4.0)
+    left[np.abs(angles) <= 0.5] = 0.7
+    v, omega = fallback_command(left).command
+    assert 0.0 < v < 0.3 and omega < 0.0
+
+
+def test_fallback_needs_a_laser_layout():
+    fb = ReactiveFallback()
+    with pytest.raises(ValueError, match="needs a source with an EventLayout"):
+        fb.start(fb.new_state(), RunInfo())
+    no_laser = EventLayout(names=("v", "omega", "sonar"), units=("m/s", "rad/s", "m"), n_action=2, eps=(0.1, 0.1, 0.5))
+    with pytest.raises(ValueError, match="no dimension of the layout is named 'laser'"):
+        fb.start(fb.new_state(), RunInfo(layout=no_laser))
+    with pytest.raises(ValueError, match="stop_distance"):
+        FallbackParams(stop_distance=2.0)
+
+
+def test_arbiter_chooses_by_trust():
+    arb = TrustArbiter()
+    state = arb.new_state()
+    trusted = arb.step(state, 0, command_feed(0))["arbiter/command"]
+    assert trusted.chosen == "inverse" and trusted.trust == pytest.approx(0.9)
+    np.testing.assert_array_equal(trusted.command, [0.2, 0.1])
+    untrusted = arb.step(state, 1, command_feed(1))["arbiter/command"]
+    assert untrusted.chosen == "fallback"
+    np.testing.assert_array_equal(untrusted.command, [0.0, 1.0])
+    strict = TrustArbiter(ArbiterParams(threshold=0.95))
+    assert strict.step(strict.new_state(), 0, command_feed(0))["arbiter/command"].chosen == "fallback"
+    with pytest.raises(ValueError, match="no candidate published"):
+        arb.step(state, 2, {"inverse/command": None, "fallback/command": None})
