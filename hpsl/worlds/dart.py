@@ -113,7 +113,7 @@ class DartWorld(SimulatedRobot):
         self._object_skeletons: dict[str, Any] = {}
         self._ray_option = dart.collision.RaycastOption()
         self._ray_option.mSortByClosest = False
-        self._new_result = dart.collision.RaycastResult
+        self._ray_result = dart.collision.RaycastResult()
         self.reset(start=start)
 
     # -- physics --------------------------------------------------------------------------
@@ -141,9 +141,10 @@ class DartWorld(SimulatedRobot):
         ends_y = y + reach * np.sin(angles)
         out = np.full(angles.shape, np.inf)
         origin = [x, y, z]
-        for i in range(len(angles)):
-            result = self._new_result()
-            if self._rays.raycast(origin, [ends_x[i], ends_y[i], z], self._ray_option, result):
+        result, cast, option = self._ray_result, self._rays.raycast, self._ray_option
+        for i, (ex, ey) in enumerate(zip(ends_x.tolist(), ends_y.tolist())):
+            result.clear()
+            if cast(origin, [ex, ey, z], option, result):
                 out[i] = result.mRayHits[0].mFraction * reach
         return out
 
