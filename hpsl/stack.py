@@ -312,7 +312,8 @@ class Stack:
         if hasattr(source, "__len__") and ticks > len(source):
             raise ValueError(f"the source has {len(source)} events, fewer than ticks={ticks}")
         layout = getattr(source, "layout", None)
-        info = RunInfo(layout=layout, dt=getattr(source, "dt", None), laser_angles=getattr(source, "laser_angles", None))
+        info = RunInfo(layout=layout, dt=getattr(source, "dt", None), laser_angles=getattr(source, "laser_angles", None),
+                       wiring_dot=self.to_dot())
         self.reset(seed)
         for node in self.nodes:
             node.start(self._states[node.name], info)
@@ -320,6 +321,8 @@ class Stack:
         bus.clear()  # messages and sinks belong to one run
         for sink in sinks:
             bus.add_sink(sink)
+            if callable(getattr(sink, "start", None)):
+                sink.start(info)
         collector = _Collector(self, ticks)
         scan_beams = _laser_dims(layout, info.laser_angles)
         event = np.asarray(source.reset(seed=seed, start=start) if start is not None else source.reset(seed=seed), dtype=float)

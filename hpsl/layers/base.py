@@ -42,11 +42,14 @@ class RunInfo:
         Control period in seconds.
     laser_angles
         Beam angles (rad, robot frame) when the source has a laser.
+    wiring_dot
+        The stack's wiring graph in DOT, for sinks that show it.
     """
 
     layout: Any = None
     dt: float | None = None
     laser_angles: np.ndarray | None = None
+    wiring_dot: str | None = None
 
 
 class LayerState:

@@ -1,0 +1,306 @@
+"""A bus sink that streams a run to rerun: a live viewer or an ``.rrd`` file.
+
+Everything goes on two timelines, ``tick`` (sequence) and ``sim_time`` (seconds of
+simulated time). Entities:
+
+``event/<dim>/observed``, ``event/<dim>/predicted``
+    The observed event ``e_t`` and the prediction of it made at ``t-1``, per
+    dimension (named by the source's :class:`~hpsl.robots.EventLayout`).
+``prediction/error``, ``prediction/trust``, ``prediction/hypothesis``, ``library/size``
+    From the observation layer.
+``match/<layer>/<context>``, ``responsibility/<layer>/<context>``
+    Bottom-up matches and ``λ`` per context; ``responsibility/<layer>/dominant``
+    is a text event each time the dominant context (or the predicted next one) changes.
+``command/<module>/<dim>``, ``command/<module>/chosen``, ``forward/<module>/error``
+    Commands, the arbiter's choice when it changes, the forward model's RMS miss.
+``world/robot``, ``world/heading``, ``world/path``, ``world/scan``, ``world/bumps``
+    With a robot: pose, heading arrow, the path so far, the laser scan (world
+    frame) and bumps, in a 2D view.
+
+Scalars and points are buffered and sent with ``send_columns`` every
+``flush_every`` ticks and at :meth:`close`; only the rare text events are logged
+row by row. The sink holds its own :class:`rerun.RecordingStream`, never the
+global recording. Messages of other classes are logged generically: every
+numeric attrs field as a scalar under ``<topic>/<field>``.
+
+rerun is imported when a sink is created, not when hpsl is imported.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import attrs
+import numpy as np
+
+from hpsl.bus import Message, Topic
+from hpsl.errors import require
+from hpsl.layers.base import RunInfo
+from hpsl.layers.messages import (Command, ContextMatch, EventPrediction, ExpectedObservation, LaserScan,
+                                  Responsibility, RobotEvent, RobotPose)
+
+__all__ = ["RerunSink", "default_blueprint"]
+
+
+def _rerun() -> Any:
+    return require("rerun", "rerun-sdk", "streaming a run to rerun")
+
+
+def default_blueprint() -> Any:
+    """The default layout: the world on the left, the time series on the right."""
+    rrb = _rerun().blueprint
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial2DView(name="World", origin="/world"),
+                rrb.TextLogView(name="Context changes", origin="/"),
+                row_shares=[3, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="Observed vs predicted event", origin="/event"),
+                rrb.TimeSeriesView(name="Prediction error and trust", origin="/prediction"),
+                rrb.TimeSeriesView(name="Responsibility", origin="/responsibility"),
+                rrb.TimeSeriesView(name="Commands", origin="/command"),
+                rrb.TimeSeriesView(name="Library size", origin="/library"),
+            ),
+            column_shares=[2, 3],
+        ),
+        collapse_panels=True,
+    )
+
+
+class _Series:
+    """Buffered rows of one entity: ticks and values (scalars or point batches)."""
+
+    __slots__ = ("ticks", "values")
+
+    def __init__(self) -> None:
+        self.ticks: list[int] = []
+        self.values: list[Any] = []
+
+
+class RerunSink:
+    """Stream every message of a run to rerun.
+
+    Parameters
+    ----------
+    path
+        Write an ``.rrd`` file here (parent folders are created).
+    spawn
+        Start a local viewer and stream to it.
+    connect
+        Stream to a running viewer at this gRPC URL (``rerun+http://127.0.0.1:9876/proxy``).
+    recording
+        An explicit :class:`rerun.RecordingStream` you configured yourself (then
+        ``path``/``spawn``/``connect`` must be left out).
+    application_id, recording_id
+        Identify the recording (a fixed ``recording_id`` makes files comparable).
+    flush_every
+        Ticks between ``send_columns`` batches.
+    blueprint
+        Send :func:`default_blueprint` as the default layout.
+    """
+
+    def __init__(self, path: str | Path | None = None, *, spawn: bool = False, connect: str | None = None,
+                 recording: Any = None, application_id: str = "hpsl", recording_id: str | None = None,
+                 flush_every: int = 200, blueprint: bool = True):
+        rr = _rerun()
+        targets = sum(x is not None and x is not False for x in (path, connect, recording)) + bool(spawn)
+        if targets != 1:
+            raise ValueError("give exactly one of path=, spawn=True, connect= or recording=")
+        if not isinstance(flush_every, int) or flush_every < 1:
+            raise ValueError(f"flush_every must be a positive int, got {flush_every!r}")
+        self._rr = rr
+        self.flush_every = flush_every
+        bp = default_blueprint() if blueprint else None
+        if recording is not None:
+            self.recording = recording
+            if bp is not None:
+                recording.send_blueprint(bp)
+        else:
+            self.recording = rr.RecordingStream(application_id, recording_id=recording_id)
+            if path is not None:
+                self.path = Path(path)
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self.recording.save(self.path, default_blueprint=bp)
+            elif spawn:
+                self.recording.spawn(default_blueprint=bp)
+            else:
+                self.recording.connect_grpc(connect, default_blueprint=bp)
+        self._names: tuple[str, ...] | None = None
+        self._dt = 1.0
+        self._times: dict[int, float] = {}
+        self._scalars: dict[str, _Series] = defaultdict(_Series)
+        self._points: dict[str, _Series] = defaultdict(_Series)
+        self._path_xy: list[np.ndarray] = []
+        self._pose: np.ndarray | None = None
+        self._last_text: dict[str, str] = {}
+        self._last_flush = 0
+        self._closed = False
+
+    # ------------------------------------------------------------------ sink protocol
+    def start(self, info: RunInfo) -> None:
+        """Take the dimension names and the control period from the run (called by the stack)."""
+        layout = info.layout
+        self._names = tuple(layout.names) if layout is not None else None
+        self._dt = float(info.dt) if info.dt else 1.0
+        if info.wiring_dot:
+            self.recording.log("stack/wiring", self._rr.TextDocument(info.wiring_dot), static=True)
+
+    def on_message(self, topic: Topic, message: Message) -> None:
+        handler = self._handlers.get(type(message))
+        if handler is None:
+            self._generic(topic, message)
+        else:
+            handler(self, message)
+        if message.tick - self._last_flush >= self.flush_every:
+            self.flush()
+            self._last_flush = message.tick
+
+    def close(self) -> None:
+        """Send what is buffered and finish the recording."""
+        if self._closed:
+            return
+        self._closed = True
+        self.flush()
+        self.recording.flush()
+        if getattr(self, "path", None) is not None:
+            self.recording.disconnect()
+
+    # ------------------------------------------------------------------ handlers
+    def _dim(self, d: int) -> str:
+        return self._names[d] if self._names is not None and d < len(self._names) else f"d{d}"
+
+    def _scalar(self, entity: str, tick: int, value: float) -> None:
+        series = self._scalars[entity]
+        series.ticks.append(tick)
+        series.values.append(float(value))
+
+    def _text(self, entity: str, tick: int, text: str, level: str = "INFO") -> None:
+        if self._last_text.get(entity) == text:
+            return
+        self._last_text[entity] = text
+        rec = self.recording
+        rec.set_time("tick", sequence=tick)
+        rec.set_time("sim_time", duration=self._time(tick))
+        rec.log(entity, self._rr.TextLog(text, level=level))
+
+    def _on_event(self, m: RobotEvent) -> None:
+        self._times[m.tick] = m.time
+        for d, v in enumerate(m.event):
+            self._scalar(f"event/{self._dim(d)}/observed", m.tick, v)
+
+    def _on_prediction(self, m: EventPrediction) -> None:
+        if m.event is not None:
+            for d, v in enumerate(m.event):
+                self._scalar(f"event/{self._dim(d)}/predicted", m.tick + 1, v)
+        if m.error is not None:
+            self._scalar("prediction/error", m.tick, m.error)
+        self._scalar("prediction/trust", m.tick, m.trust)
+        if m.hypothesis is not None:
+            self._scalar("prediction/hypothesis", m.tick, m.hypothesis)
+        self._scalar("library/size", m.tick, m.library_size)
+
+    def _on_match(self, m: ContextMatch) -> None:
+        for c, v in zip(m.contexts, m.match):
+            self._scalar(f"match/{m.source}/{c}", m.tick, v)
+
+    def _on_responsibility(self, m: Responsibility) -> None:
+        for c, v in zip(m.contexts, m.lam):
+            self._scalar(f"responsibility/{m.source}/{c}", m.tick, v)
+        if m.dominant:
+            text = f"{m.source}: {m.dominant}"
+            if m.predicted_next:
+                text += f" (next: {m.predicted_next})"
+            self._text(f"responsibility/{m.source}/dominant", m.tick, text)
+
+    def _on_command(self, m: Command) -> None:
+        for d, v in enumerate(m.command):
+            self._scalar(f"command/{m.source}/{self._dim(d)}", m.tick, v)
+        if m.chosen:
+            self._text(f"command/{m.source}/chosen", m.tick, f"{m.source}: {m.chosen}", level="DEBUG")
+
+    def _on_expected(self, m: ExpectedObservation) -> None:
+        if m.error is not None and m.error.size:
+            self._scalar(f"forward/{m.source}/error", m.tick, float(np.sqrt(np.mean(m.error ** 2))))
+
+    def _on_pose(self, m: RobotPose) -> None:
+        self._pose = np.asarray(m.pose, dtype=float)
+        xy = self._pose[:2]
+        self._path_xy.append(xy.copy())
+        heading = 0.3 * np.array([np.cos(self._pose[2]), np.sin(self._pose[2])])
+        for name, value in (("world/robot", xy[None, :]), ("world/heading", np.concatenate([xy, heading])[None, :])):
+            series = self._points[name]
+            series.ticks.append(m.tick)
+            series.values.append(value)
+        if m.bumped:
+            rec = self.recording
+            rec.set_time("tick", sequence=m.tick)
+            rec.set_time("sim_time", duration=self._time(m.tick))
+            rec.log("world/bumps", self._rr.TextLog(f"bump at x={xy[0]:.2f}, y={xy[1]:.2f}", level="WARN"))
+
+    def _on_scan(self, m: LaserScan) -> None:
+        if self._pose is None:
+            return
+        x, y, theta = self._pose
+        a = theta + np.asarray(m.angles)
+        r = np.asarray(m.ranges)
+        points = np.column_stack([x + r * np.cos(a), y + r * np.sin(a)])
+        series = self._points["world/scan"]
+        series.ticks.append(m.tick)
+        series.values.append(points)
+
+    def _generic(self, topic: Topic, m: Message) -> None:
+        for field in attrs.fields(type(m)):
+            if field.name in ("tick", "source"):
+                continue
+            value = getattr(m, field.name)
+            if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+                self._scalar(f"{topic.name}/{field.name}", m.tick, value)
+
+    _handlers = {
+        RobotEvent: _on_event, EventPrediction: _on_prediction, ContextMatch: _on_match,
+        Responsibility: _on_responsibility, Command: _on_command, ExpectedObservation: _on_expected,
+        RobotPose: _on_pose, LaserScan: _on_scan,
+    }
+
+    # ------------------------------------------------------------------ batching
+    def _time(self, tick: int) -> float:
+        if tick in self._times:
+            return self._times[tick]
+        if tick - 1 in self._times:  # a prediction for the tick not yet observed
+            return self._times[tick - 1] + self._dt
+        return tick * self._dt
+
+    def _indexes(self, ticks: list[int]) -> list[Any]:
+        rr = self._rr
+        return [rr.TimeColumn("tick", sequence=np.asarray(ticks, dtype=np.int64)),
+                rr.TimeColumn("sim_time", duration=np.array([self._time(t) for t in ticks], dtype=np.float64))]
+
+    def flush(self) -> None:
+        """Send every buffered series with one ``send_columns`` call per entity."""
+        rr, rec = self._rr, self.recording
+        for entity, series in self._scalars.items():
+            if series.ticks:
+                rr.send_columns(entity, indexes=self._indexes(series.ticks),
+                                columns=rr.Scalars.columns(scalars=np.asarray(series.values)), recording=rec)
+                series.ticks, series.values = [], []
+        for entity, series in self._points.items():
+            if not series.ticks:
+                continue
+            lengths = [len(v) for v in series.values]
+            flat = np.concatenate(series.values, axis=0)
+            if entity == "world/heading":  # rows (x, y, dx, dy)
+                columns = rr.Arrows2D.columns(origins=flat[:, :2], vectors=flat[:, 2:]).partition(lengths)
+            else:
+                columns = rr.Points2D.columns(positions=flat).partition(lengths)
+            rr.send_columns(entity, indexes=self._indexes(series.ticks), columns=columns, recording=rec)
+            series.ticks, series.values = [], []
+        if self._path_xy:
+            # One growing strip: sent at each flush, so the viewer shows the path up to the latest batch.
+            last = max(self._times) if self._times else 0
+            rec.set_time("tick", sequence=last)
+            rec.set_time("sim_time", duration=self._time(last))
+            rec.log("world/path", rr.LineStrips2D([np.asarray(self._path_xy)]))
