@@ -369,6 +369,7 @@ class Teacher:
         lookahead = 1.5 * robot.radius
         cruise = seg.pace * robot.max_speed
         turn = 0.7 * robot.max_turn
+        planner = self.planner()
         route = self._route(rec.pose, goal)
         length = float(np.sum(np.linalg.norm(np.diff(np.vstack([rec.pose[:2], route]), axis=0),
                                              axis=1)))
@@ -382,8 +383,11 @@ class Teacher:
             # progress along the route: nearest of the next few waypoints
             window = route[idx:idx + 12]
             idx += int(np.argmin(np.linalg.norm(window - here, axis=1)))
+            # aim at the farthest route point within the look-ahead that can be driven to
+            # in a straight line: no cutting corners into door frames
             ahead = idx
-            while ahead < len(route) - 1 and np.linalg.norm(route[ahead] - here) < lookahead:
+            while ahead < len(route) - 1 and np.linalg.norm(route[ahead + 1] - here) < lookahead \
+                    and planner.segment_free(here, route[ahead + 1]):
                 ahead += 1
             aim = route[ahead]
             err = _wrap(math.atan2(aim[1] - y, aim[0] - x) - th)

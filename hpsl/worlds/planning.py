@@ -145,3 +145,14 @@ class GridPlanner:
         i, j = self.cell(point)
         nx_, ny_ = self.shape
         return bool(0 <= i < nx_ and 0 <= j < ny_ and self.free[i, j])
+
+    def segment_free(self, a: Sequence[float], b: Sequence[float]) -> bool:
+        """Whether the straight segment ``a``–``b`` stays in the free space (sampled at
+        half the grid resolution)."""
+        a, b = np.asarray(a[:2], dtype=float), np.asarray(b[:2], dtype=float)
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / (self.resolution / 2))) + 1)
+        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        ij = np.floor((pts - self.origin) / self.resolution + 0.5).astype(int)
+        nx_, ny_ = self.shape
+        inside = (ij[:, 0] >= 0) & (ij[:, 0] < nx_) & (ij[:, 1] >= 0) & (ij[:, 1] < ny_)
+        return bool(inside.all() and self.free[ij[:, 0], ij[:, 1]].all())
