@@ -300,6 +300,8 @@ class Teacher:
         key = tuple(self.env.objects)
         if key not in self._planners:
             r = self.env.robot
+            if len(self._planners) >= 4:  # objects move between demonstrations: keep a few
+                self._planners.pop(next(iter(self._planners)))
             self._planners[key] = GridPlanner(self.env.description, r.radius, r.height,
                                               extra_boxes=key)
         return self._planners[key]

@@ -297,8 +297,13 @@ def build_environment(world: str, robot: str | None, sim: str, seed: int | None)
 
 
 def _first_start(desc: WorldDescription) -> Any:
-    return None if desc.starts else desc.regions[0].name if desc.regions else (
-        (desc.bounds[0] + desc.bounds[2]) / 2, (desc.bounds[1] + desc.bounds[3]) / 2, 0.0)
+    """The world's first start, else its first region, else the middle of its floor."""
+    if desc.starts:
+        return None
+    if desc.regions:
+        return desc.regions[0].name
+    x0, y0, x1, y1 = desc.bounds
+    return ((x0 + x1) / 2, (y0 + y1) / 2, 0.0)
 
 
 def _open_stream(target: str, env: Any) -> RerunStream:

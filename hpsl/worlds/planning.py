@@ -107,9 +107,6 @@ class GridPlanner:
                         + 0.5).astype(int)
         return int(i), int(j)
 
-    def center(self, cell: tuple[int, int]) -> np.ndarray:
-        return self.origin + self.resolution * np.asarray(cell, dtype=float)
-
     def _nearest_free(self, point: Sequence[float]) -> tuple[int, int]:
         i, j = self.cell(point)
         nx_, ny_ = self.shape

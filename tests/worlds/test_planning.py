@@ -38,3 +38,11 @@ def test_apartment_areas_are_connected():
     for a, b in [("7", "2"), ("3", "5"), ("4", "1"), ("2", "8")]:
         route = planner.route(desc.resolve_start(a), desc.region(b).center)
         assert desc.region(b).contains(*route[-1])
+
+
+def test_segment_free_sees_obstacles_between_points():
+    planner = GridPlanner(_room_with(Box("block", (3.0, 2.0), (1.0, 2.2, 1.0))), radius=0.3)
+    assert planner.segment_free((1.0, 2.0), (1.8, 2.0))
+    assert not planner.segment_free((1.0, 2.0), (5.0, 2.0))   # through the block
+    assert not planner.segment_free((1.0, 2.0), (1.0, 3.9))   # too close to the north wall
+    assert planner.is_free((1.0, 2.0)) and not planner.is_free((3.0, 2.0))
