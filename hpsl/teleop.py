@@ -250,8 +250,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser
     parser.description = "Drive a simulated robot from the keyboard and record a demonstration."
     parser.epilog = f"Keys: {KEYS_HELP}."
     parser.add_argument("--world", default="apartment",
-                        help="apartment, corridor, room, or a world description .json file "
-                             "(default: apartment)")
+                        help="apartment, corridor, room, a world description .json file, or "
+                             "a URDF/SDF/.skel file (its boxes) (default: apartment)")
     parser.add_argument("--robot", choices=sorted(ROBOTS), default=None,
                         help="default: khepera in the corridor world, kompai elsewhere")
     parser.add_argument("--sim", choices=("dart", "fake"), default="dart",
@@ -275,9 +275,14 @@ def _world(spec: str) -> WorldDescription:
     if spec in WORLDS:
         return WORLDS[spec]()
     path = Path(spec)
+    if path.suffix.lower() in (".urdf", ".sdf", ".world", ".skel"):
+        from hpsl.worlds.dart import description_from_file
+
+        return description_from_file(path)
     if path.suffix == ".json" or path.exists():
         return WorldDescription.load(path)
-    raise ValueError(f"unknown world {spec!r}: use {sorted(WORLDS)} or a .json file")
+    raise ValueError(f"unknown world {spec!r}: use {sorted(WORLDS)}, a .json world description "
+                     "or a URDF/SDF file")
 
 
 def build_environment(world: str, robot: str | None, sim: str, seed: int | None) -> Any:
@@ -321,7 +326,7 @@ def run(args: argparse.Namespace, keys: KeySource | None = None,
     """Run ``hpsl teleop``; return the exit status. ``keys`` overrides the keyboard."""
     try:
         env = build_environment(args.world, args.robot, args.sim, args.seed)
-    except (ValueError, KeyError) as exc:
+    except (ValueError, KeyError, OSError) as exc:
         print(f"hpsl teleop: {exc}", file=sys.stderr)
         return 2
     stream = _open_stream(args.rerun, env) if args.rerun else None

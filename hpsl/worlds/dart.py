@@ -5,12 +5,15 @@ built. Every box of a :class:`~hpsl.worlds.description.WorldDescription` becomes
 (welded) skeleton named ``box:<name>``; collisions use the Bullet detector, which stops a
 SERVO-driven robot at walls; sensor rays are cast with ``CollisionGroup.raycast`` against
 a group holding only the static shapes and placed objects, so the robot never sees its
-own body.
+own body. :func:`description_from_file` reads the boxes of a URDF, SDF or ``.skel``
+file into a description, so such worlds also run in the fake world.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import os
+from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -19,7 +22,8 @@ from hpsl.robots import dart as robot_dart
 from hpsl.robots.base import RangeRobot
 from hpsl.robots.kompai import KompaiLike
 from hpsl.worlds._env import SimulatedRobot
-from hpsl.worlds.description import Box, WorldDescription
+from hpsl.worlds.description import (Box, Region, StartPose, WorldDescription,
+                                     WorldDescriptionError)
 
 #: Physics step: 0.01 s keeps wall contacts tight at the robots' speeds.
 TIME_STEP = 0.01
@@ -165,3 +169,95 @@ class DartWorld(SimulatedRobot):
             self.world.addSkeleton(skel)
             self._rays.addShapeFramesOf(skel)
             self._object_skeletons[name] = skel
+
+
+#: File types :func:`description_from_file` reads, and the dartpy parser for each.
+MODEL_SUFFIXES = (".urdf", ".sdf", ".world", ".skel")
+
+
+def _skeletons_in(path: Path) -> list[Any]:
+    dart = _dart()
+    uri = path.resolve().as_uri()
+    suffix = path.suffix.lower()
+    if suffix == ".urdf":
+        skel = dart.utils.DartLoader().parseSkeleton(uri)
+        skeletons = [skel] if skel is not None else []
+    elif suffix in (".sdf", ".world"):
+        world = dart.utils.SdfParser.readWorld(uri)
+        skeletons = [] if world is None else \
+            [world.getSkeleton(i) for i in range(world.getNumSkeletons())]
+    elif suffix == ".skel":
+        world = dart.utils.SkelParser.readWorld(uri)
+        skeletons = [] if world is None else \
+            [world.getSkeleton(i) for i in range(world.getNumSkeletons())]
+    else:
+        raise WorldDescriptionError(f"{path}: cannot read {suffix!r} files; use one of "
+                                    f"{MODEL_SUFFIXES} or a .json world description")
+    if not skeletons:
+        raise WorldDescriptionError(f"{path}: dartpy found no model in the file")
+    return skeletons
+
+
+def description_from_file(path: str | os.PathLike, name: str | None = None,
+                          regions: Sequence[Region] = (), starts: Sequence[StartPose] = (),
+                          bounds: tuple[float, float, float, float] | None = None,
+                          ignore_other_shapes: bool = False) -> WorldDescription:
+    """The collision boxes of a URDF, SDF or ``.skel`` file as a world description.
+
+    dartpy parses the file; every collision shape that is a box becomes a
+    :class:`~hpsl.worlds.description.Box` named ``<model>/<link>/<k>`` at its world pose
+    (models at their initial configuration). Boxes whose top is at or below the floor
+    (ground planes) are left out. ``bounds`` defaults to the boxes' footprint. Regions
+    and starts are not part of these formats: pass them here, or add them later with
+    :func:`attrs.evolve`.
+
+    Raises
+    ------
+    WorldDescriptionError
+        Unreadable file, no boxes, a box tilted away from the vertical, or another
+        shape kind (unless ``ignore_other_shapes``): the fake world and the route
+        planner know only upright boxes.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {path}")
+    dart = _dart()
+    boxes: list[Box] = []
+    for skel in _skeletons_in(path):
+        for b in range(skel.getNumBodyNodes()):
+            body = skel.getBodyNode(b)
+            for k, node in enumerate(body.getShapeNodes()):
+                if not node.hasCollisionAspect():
+                    continue
+                where = f"{skel.getName()}/{body.getName()}/{k}"
+                shape = node.getShape()
+                if not isinstance(shape, dart.dynamics.BoxShape):
+                    if ignore_other_shapes:
+                        continue
+                    raise WorldDescriptionError(
+                        f"{path}: collision shape {where} is a {shape.getType()}; only boxes "
+                        "are supported (pass ignore_other_shapes=True to leave it out)")
+                tf = node.getWorldTransform()
+                rot, (x, y, z) = np.asarray(tf.rotation()), np.asarray(tf.translation())
+                if abs(rot[2, 2] - 1.0) > 1e-6:
+                    raise WorldDescriptionError(f"{path}: box {where} is tilted; only rotations "
+                                                "about the vertical are supported")
+                size = tuple(float(s) for s in shape.getSize())
+                if z + size[2] / 2 <= 1e-9:
+                    continue  # a ground plane
+                boxes.append(Box(name=where, center=(float(x), float(y)), size=size,
+                                 yaw=float(np.arctan2(rot[1, 0], rot[0, 0])),
+                                 z=max(0.0, float(z - size[2] / 2)), kind="wall"))
+    if not boxes:
+        raise WorldDescriptionError(f"{path}: no collision boxes above the floor")
+    if bounds is None:
+        corners = []
+        for bx in boxes:
+            c, s = np.cos(bx.yaw), np.sin(bx.yaw)
+            for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                dx, dy = sx * bx.size[0] / 2, sy * bx.size[1] / 2
+                corners.append((bx.center[0] + c * dx - s * dy, bx.center[1] + s * dx + c * dy))
+        lo, hi = np.min(corners, axis=0), np.max(corners, axis=0)
+        bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    return WorldDescription(name=name or path.stem, bounds=bounds, boxes=boxes,
+                            regions=regions, starts=starts)

@@ -117,3 +117,66 @@ def test_reset_puts_the_robot_at_rest():
     w.step([0.0, 0.0])
     np.testing.assert_allclose(w.pose, [2.0, 2.0, 0.0], atol=1e-9)
     assert math.isclose(w.time, 0.05)
+
+
+URDF = """<?xml version="1.0"?>
+<robot name="walls">
+  <link name="base">
+    <collision><origin xyz="2 0 1" rpy="0 0 0"/><geometry><box size="4 0.1 2"/></geometry></collision>
+    <collision><origin xyz="0 2 0.5" rpy="0 0 1.5707963267948966"/>
+      <geometry><box size="4 0.1 1"/></geometry></collision>
+    <collision><origin xyz="2 2 -0.05"/><geometry><box size="10 10 0.1"/></geometry></collision>
+  </link>
+</robot>
+"""
+
+SDF = """<?xml version="1.0"?>
+<sdf version="1.6"><world name="w">
+  <model name="crate"><static>true</static><pose>3 1 0.25 0 0 0.5</pose>
+    <link name="body">
+      <inertial><mass>1</mass></inertial>
+      <collision name="c"><geometry><box><size>0.5 0.4 0.5</size></box></geometry></collision>
+      <visual name="v"><geometry><box><size>0.5 0.4 0.5</size></box></geometry></visual>
+    </link></model>
+  <model name="ball"><static>true</static><pose>1 1 0.2 0 0 0</pose>
+    <link name="body"><inertial><mass>1</mass></inertial>
+      <collision name="c"><geometry><sphere><radius>0.2</radius></sphere></geometry></collision>
+    </link></model>
+</world></sdf>
+"""
+
+
+def test_urdf_boxes_become_a_description_for_both_worlds(tmp_path):
+    from hpsl.worlds import StartPose
+    from hpsl.worlds.dart import description_from_file
+
+    path = tmp_path / "walls.urdf"
+    path.write_text(URDF)
+    desc = description_from_file(path, starts=[StartPose("s", (2.0, 1.0, math.pi / 2))])
+    assert desc.name == "walls" and len(desc.boxes) == 2  # the ground box is left out
+    south, west = desc.boxes
+    assert south.center == pytest.approx((2.0, 0.0)) and south.size == (4.0, 0.1, 2.0)
+    assert west.yaw == pytest.approx(math.pi / 2) and west.z == pytest.approx(0.0)
+    assert desc.bounds == pytest.approx((-0.05, -0.05, 4.0, 4.0))
+    robot = KompaiLike(range_noise=0.0, rays_per_beam=1)
+    fake = FakeWorld(desc, robot=robot, start="s")
+    dart = DartWorld(desc, robot=robot, start="s")
+    np.testing.assert_allclose(fake.ray_distances(), dart.ray_distances(), atol=1e-6)
+
+
+def test_sdf_boxes_load_and_other_shapes_are_refused_or_skipped(tmp_path):
+    from hpsl.worlds import WorldDescriptionError
+    from hpsl.worlds.dart import description_from_file
+
+    path = tmp_path / "crate.sdf"
+    path.write_text(SDF)
+    with pytest.raises(WorldDescriptionError, match="ball/body/0 is a SphereShape"):
+        description_from_file(path)
+    desc = description_from_file(path, ignore_other_shapes=True)
+    (crate,) = desc.boxes
+    assert crate.center == pytest.approx((3.0, 1.0)) and crate.yaw == pytest.approx(0.5)
+    assert crate.size == pytest.approx((0.5, 0.4, 0.5)) and crate.z == pytest.approx(0.0)
+    bad = tmp_path / "x.obj"
+    bad.write_text("")
+    with pytest.raises(WorldDescriptionError, match="cannot read '.obj' files"):
+        description_from_file(bad)
