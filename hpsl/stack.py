@@ -412,7 +412,8 @@ class _Collector:
         self.event_topic = stack.source.event_topic.name
         self.pose_topic = stack.source.pose_topic.name
         self.prediction = next((t.name for n in stack.layers for t in n.outputs if t.name.endswith("/prediction")), None)
-        self.contexts = [n.name for n in stack.layers if any(t.message_type is Responsibility for t in n.outputs)]
+        # layer name -> its Responsibility topic
+        self.contexts = {n.name: t.name for n in stack.layers for t in n.outputs if t.message_type is Responsibility}
         self.events: list[np.ndarray] = []
         self.trust = np.zeros(ticks)
         self.commands: list[np.ndarray] = []
@@ -431,8 +432,8 @@ class _Collector:
         if pose is not None:
             self.poses.append(pose.pose)
             self.bumps += int(pose.bumped)
-        for name in self.contexts:
-            msg = bus.read(f"{name}/responsibility")
+        for name, topic in self.contexts.items():
+            msg = bus.read(topic)
             if msg is not None:
                 self.lam[name].append(msg.lam)
                 self.names[name] = msg.contexts

@@ -81,6 +81,17 @@ class _Series:
         self.values: list[Any] = []
 
 
+class _Rows:
+    """Buffered vectors whose components go to one scalar entity each (e.g. an event per dimension)."""
+
+    __slots__ = ("entities", "ticks", "rows")
+
+    def __init__(self, entities: tuple[str, ...]) -> None:
+        self.entities = entities
+        self.ticks: list[int] = []
+        self.rows: list[np.ndarray] = []
+
+
 class RerunSink:
     """Stream every message of a run to rerun.
 
@@ -133,6 +144,7 @@ class RerunSink:
         self._dt = 1.0
         self._times: dict[int, float] = {}
         self._scalars: dict[str, _Series] = defaultdict(_Series)
+        self._vectors: dict[tuple, _Rows] = {}
         self._points: dict[str, _Series] = defaultdict(_Series)
         self._path_xy: list[np.ndarray] = []
         self._pose: np.ndarray | None = None
@@ -178,6 +190,14 @@ class RerunSink:
         series.ticks.append(tick)
         series.values.append(float(value))
 
+    def _vector(self, key: tuple, entities, tick: int, values: np.ndarray) -> None:
+        """Buffer one row of a vector; ``entities()`` names its components (called once per key)."""
+        buf = self._vectors.get(key)
+        if buf is None:
+            buf = self._vectors[key] = _Rows(tuple(entities()))
+        buf.ticks.append(tick)
+        buf.rows.append(values)
+
     def _text(self, entity: str, tick: int, text: str, level: str = "INFO") -> None:
         if self._last_text.get(entity) == text:
             return
@@ -187,15 +207,18 @@ class RerunSink:
         rec.set_time("sim_time", duration=self._time(tick))
         rec.log(entity, self._rr.TextLog(text, level=level))
 
+    def _dims(self, n: int, what: str, prefix: str = "event") -> list[str]:
+        return [f"{prefix}/{self._dim(d)}/{what}" if what else f"{prefix}/{self._dim(d)}" for d in range(n)]
+
     def _on_event(self, m: RobotEvent) -> None:
         self._times[m.tick] = m.time
-        for d, v in enumerate(m.event):
-            self._scalar(f"event/{self._dim(d)}/observed", m.tick, v)
+        n = len(m.event)
+        self._vector(("observed", n), lambda: self._dims(n, "observed"), m.tick, m.event)
 
     def _on_prediction(self, m: EventPrediction) -> None:
         if m.event is not None:
-            for d, v in enumerate(m.event):
-                self._scalar(f"event/{self._dim(d)}/predicted", m.tick + 1, v)
+            n = len(m.event)
+            self._vector(("predicted", n), lambda: self._dims(n, "predicted"), m.tick + 1, m.event)
         if m.error is not None:
             self._scalar("prediction/error", m.tick, m.error)
         self._scalar("prediction/trust", m.tick, m.trust)
@@ -204,12 +227,12 @@ class RerunSink:
         self._scalar("library/size", m.tick, m.library_size)
 
     def _on_match(self, m: ContextMatch) -> None:
-        for c, v in zip(m.contexts, m.match):
-            self._scalar(f"match/{m.source}/{c}", m.tick, v)
+        self._vector(("match", m.source, m.contexts), lambda: [f"match/{m.source}/{c}" for c in m.contexts],
+                     m.tick, m.match)
 
     def _on_responsibility(self, m: Responsibility) -> None:
-        for c, v in zip(m.contexts, m.lam):
-            self._scalar(f"responsibility/{m.source}/{c}", m.tick, v)
+        self._vector(("responsibility", m.source, m.contexts),
+                     lambda: [f"responsibility/{m.source}/{c}" for c in m.contexts], m.tick, m.lam)
         if m.dominant:
             text = f"{m.source}: {m.dominant}"
             if m.predicted_next:
@@ -217,8 +240,8 @@ class RerunSink:
             self._text(f"responsibility/{m.source}/dominant", m.tick, text)
 
     def _on_command(self, m: Command) -> None:
-        for d, v in enumerate(m.command):
-            self._scalar(f"command/{m.source}/{self._dim(d)}", m.tick, v)
+        n = len(m.command)
+        self._vector(("command", m.source, n), lambda: self._dims(n, "", f"command/{m.source}"), m.tick, m.command)
         if m.chosen:
             self._text(f"command/{m.source}/chosen", m.tick, f"{m.source}: {m.chosen}", level="DEBUG")
 
@@ -282,6 +305,14 @@ class RerunSink:
     def flush(self) -> None:
         """Send every buffered series with one ``send_columns`` call per entity."""
         rr, rec = self._rr, self.recording
+        for buf in self._vectors.values():
+            if not buf.ticks:
+                continue
+            indexes = self._indexes(buf.ticks)
+            table = np.asarray(buf.rows, dtype=np.float64)
+            for j, entity in enumerate(buf.entities):
+                rr.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=table[:, j]), recording=rec)
+            buf.ticks, buf.rows = [], []
         for entity, series in self._scalars.items():
             if series.ticks:
                 rr.send_columns(entity, indexes=self._indexes(series.ticks),
