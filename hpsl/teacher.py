@@ -269,7 +269,8 @@ class Teacher:
         behavior's first start; names are varied by the imperfection's start jitter
         (a random free point of a region, the heading jittered). ``seed`` makes this
         one demonstration reproducible on its own; without it the teacher's seed
-        stream continues.
+        stream continues. Objects left in the world by an earlier demonstration are
+        removed first, then the behavior's own objects placed.
         """
         ss = np.random.SeedSequence(seed) if seed is not None else self._seeds.spawn(1)[0]
         rng = np.random.default_rng(ss)

@@ -17,9 +17,20 @@ import attrs
 import numpy as np
 
 
+# attrs validators shared by the robot descriptions
 def _finite_positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise ValueError(f"{attribute.name} must be a finite positive number, got {value!r}")
+
+
+def _non_negative(instance: Any, attribute: attrs.Attribute, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{attribute.name} must be finite and >= 0, got {value!r}")
+
+
+def _positive_int(instance: Any, attribute: attrs.Attribute, value: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{attribute.name} must be a positive int, got {value!r}")
 
 
 @attrs.frozen

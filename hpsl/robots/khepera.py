@@ -13,8 +13,8 @@ from typing import Any
 import attrs
 import numpy as np
 
-from hpsl.robots.base import EventLayout, RangeRobot, _finite_positive
-from hpsl.robots.kompai import _non_negative, _positive_int
+from hpsl.robots.base import (EventLayout, RangeRobot, _finite_positive, _non_negative,
+                              _positive_int)
 
 #: Mounting angles (robot frame, degrees) of the 8 sensors: six across the front, two at the back,
 #: roughly where the Khepera II has them.

@@ -7,17 +7,8 @@ import math
 import attrs
 import numpy as np
 
-from hpsl.robots.base import EventLayout, RangeRobot, _finite_positive, beam_ray_angles
-
-
-def _non_negative(instance, attribute, value) -> None:
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{attribute.name} must be finite and >= 0, got {value!r}")
-
-
-def _positive_int(instance, attribute, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{attribute.name} must be a positive int, got {value!r}")
+from hpsl.robots.base import (EventLayout, RangeRobot, _finite_positive, _non_negative,
+                              _positive_int, beam_ray_angles)
 
 
 @attrs.frozen

@@ -28,6 +28,7 @@ from hpsl.worlds.description import (Box, Region, StartPose, WorldDescription,
 #: Physics step: 0.01 s keeps wall contacts tight at the robots' speeds.
 TIME_STEP = 0.01
 BOX_PREFIX = "box:"
+_COLORS = {"wall": [0.75, 0.75, 0.7], "furniture": [0.55, 0.4, 0.25], "object": [0.8, 0.3, 0.2]}
 
 
 def _dart() -> Any:
@@ -48,9 +49,6 @@ def box_skeleton(box: Box) -> Any:
     joint.setTransformFromParentBodyNode(_box_transform(box))
     skel.setMobile(False)
     return skel
-
-
-_COLORS = {"wall": [0.75, 0.75, 0.7], "furniture": [0.55, 0.4, 0.25], "object": [0.8, 0.3, 0.2]}
 
 
 def _box_transform(box: Box) -> Any:
