@@ -249,6 +249,52 @@ class Stack:
         return f"Stack(order={list(self.wiring.order)})"
 
     # ------------------------------------------------------------------ composing
+    @classmethod
+    def from_spec(cls, spec: Mapping[str, Any]) -> "Stack":
+        """Build a stack from plain data (a config file, the command line) through :mod:`hpsl.registry`.
+
+        ``spec`` holds ``"layers"`` (required) and optionally ``"modules"`` (a list, or
+        ``"default"`` for :func:`hpsl.modules.default_modules`), ``"command_topic"``,
+        ``"source"`` and ``"seed"``. Each layer or module is a registered name or a
+        mapping ``{"type": name, "params": {...}, **keyword arguments}``; ``params``
+        becomes the implementation's parameter record::
+
+            Stack.from_spec({"layers": ["observation", "bayesian-context",
+                                        {"type": "psl-context", "period": 10, "params": {"bias": 0.2}}],
+                             "modules": "default"})
+        """
+        from hpsl import registry
+
+        if not isinstance(spec, Mapping) or "layers" not in spec:
+            raise ValueError("a stack spec is a mapping with a 'layers' list")
+        unknown = set(spec) - {"layers", "modules", "command_topic", "source", "seed"}
+        if unknown:
+            raise ValueError(f"unknown stack spec keys: {sorted(unknown)}")
+
+        def make(reg: Any, item: Any, where: str) -> Any:
+            if isinstance(item, str):
+                return reg.create(item)
+            if not isinstance(item, Mapping) or "type" not in item:
+                raise ValueError(f"{where}: expected a registered name or a mapping with 'type', got {item!r}")
+            kwargs = {k: v for k, v in item.items() if k not in ("type", "params")}
+            impl = reg.get(item["type"])
+            if "params" in item:
+                params_type = getattr(impl, "params_type", None)
+                if params_type is None:
+                    raise ValueError(f"{where}: {item['type']!r} takes no params record")
+                kwargs["params"] = params_type(**item["params"])
+            return impl(**kwargs)
+
+        layers = [make(registry.layers, item, f"layers[{i}]") for i, item in enumerate(spec["layers"])]
+        modules_spec = spec.get("modules", ())
+        if modules_spec == "default":
+            from hpsl.modules import default_modules
+            modules = default_modules()
+        else:
+            modules = [make(registry.modules, item, f"modules[{i}]") for i, item in enumerate(modules_spec)]
+        options = {k: spec[k] for k in ("command_topic", "source", "seed") if k in spec}
+        return cls(layers, modules, **options)
+
     def replace(self, name: str, new: Any) -> "Stack":
         """A new, untrained stack with the layer or module ``name`` replaced by ``new``.
 

@@ -220,3 +220,23 @@ def test_running_untrained_is_a_clear_error():
     stack = Stack([ObservationLayer(ObservationParams(eps=0.3))])
     with pytest.raises(LayerError, match="'observation' .*has not been trained"):
         stack.run(Replay(rotation_events(1, 5)), 5)
+
+
+def test_from_spec_builds_through_the_registry(demos):
+    stack = Stack.from_spec({"layers": ["observation", "bayesian-context",
+                                        {"type": "psl-context", "period": 10, "params": {"bias": 0.2}}],
+                             "modules": "default", "seed": 4})
+    assert [type(n).__name__ for n in stack.layers] == ["ObservationLayer", "BayesianContextLayer", "PSLContextLayer"]
+    assert stack["psl-context"].period == 10 and stack["psl-context"].params.bias == 0.2
+    assert [n.name for n in stack.modules] == ["inverse", "fallback", "arbiter", "forward"]
+    assert stack.train(demos).run(FakeWorld(room(), seed=5), 20).commands.shape == (20, 2)
+    explicit = Stack.from_spec({"layers": ["observation"],
+                                "modules": [{"type": "psl-inverse", "params": {"limits": [0.5, 1.0]}},
+                                            "reactive-fallback", {"type": "trust-arbiter", "params": {"threshold": 0.2}}]})
+    assert explicit["arbiter"].params.threshold == 0.2
+    with pytest.raises(ValueError, match="unknown stack spec keys: \\['layer'\\]"):
+        Stack.from_spec({"layers": [], "layer": []})
+    with pytest.raises(KeyError, match="no layer named 'nope'"):
+        Stack.from_spec({"layers": ["nope"]})
+    with pytest.raises(ValueError, match="layers\\[0\\]: expected a registered name"):
+        Stack.from_spec({"layers": [42]})
