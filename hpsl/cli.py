@@ -81,10 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     sine.add_argument("--seed", type=int, default=0)
     sine.set_defaults(func=_sine)
     for name, (module, help_text) in _PLUGINS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
+        mod = importlib.import_module(module)  # these modules import dartpy/rerun only when run
         p = sub.add_parser(name, help=help_text)
         mod.configure_parser(p)
         p.set_defaults(func=mod.run)
