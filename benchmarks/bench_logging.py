@@ -4,8 +4,8 @@ and without the rerun sink (writing an .rrd), best of a few repeats.
     PYTHONPATH=. python benchmarks/bench_logging.py [--ticks 2000] [--repeats 3]
 
 Prints the seconds per run and the ratio against the run without sink, measured in the
-same process. ``flush_every=1`` (a send_columns call per entity per tick) shows what the
-batching saves.
+same process. ``flush_every=50`` is the live-viewer default; ``flush_every=1`` (a
+send_columns call per entity per tick) shows what the batching saves.
 """
 
 from __future__ import annotations
@@ -56,7 +56,8 @@ def main() -> None:
     cases = [
         ("no sink", lambda i: []),
         ("in-memory recorder", lambda i: [MessageRecorder()]),
-        ("rerun .rrd, flush_every=200", lambda i: [RerunSink(tmp / f"batched{i}.rrd", recording_id="b")]),
+        ("rerun .rrd (default, 1000)", lambda i: [RerunSink(tmp / f"batched{i}.rrd", recording_id="b")]),
+        ("rerun .rrd, flush_every=50", lambda i: [RerunSink(tmp / f"live{i}.rrd", recording_id="l", flush_every=50)]),
         ("rerun .rrd, flush_every=1", lambda i: [RerunSink(tmp / f"rowwise{i}.rrd", recording_id="r", flush_every=1)]),
     ]
     print(f"default 2-layer stack + 4 modules on FakeWorld(room), {args.ticks} ticks, "

@@ -41,6 +41,7 @@ __all__ = [
     "Wiring",
     "WiringError",
     "WiringTypeError",
+    "as_input",
     "build_wiring",
     "delayed",
     "frozen_array",
@@ -154,7 +155,8 @@ def delayed(topic: Topic) -> Input:
     return Input(topic, delayed=True)
 
 
-def _as_input(item: Input | Topic) -> Input:
+def as_input(item: Input | Topic) -> Input:
+    """An :class:`Input` for ``item`` (a bare :class:`Topic` is a same-tick subscription)."""
     if isinstance(item, Input):
         return item
     if isinstance(item, Topic):
@@ -245,7 +247,7 @@ def build_wiring(nodes: Sequence[Node]) -> Wiring:
     for node in nodes:
         seen: set[str] = set()
         for item in node.inputs:
-            sub = _as_input(item)
+            sub = as_input(item)
             tname = sub.topic.name
             if tname in seen:
                 raise WiringError(f"{node.name!r} subscribes to {tname!r} twice")

@@ -29,7 +29,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import attrs
 import numpy as np
 
-from hpsl.bus import Bus, Input, LayerError, Message, MessageSink, Topic, Wiring, build_wiring, delayed
+from hpsl.bus import Bus, Input, LayerError, Message, MessageSink, Topic, Wiring, as_input, build_wiring, delayed
 from hpsl.layers.base import RunInfo
 from hpsl.layers.messages import Command, LaserScan, Responsibility, RobotEvent, RobotPose
 
@@ -49,18 +49,9 @@ class SourceNode:
     def __init__(self, name: str = "robot", command_topic: str | None = None):
         self.name = name
         self.command_topic = command_topic
-
-    @property
-    def event_topic(self) -> Topic:
-        return Topic(f"{self.name}/event", RobotEvent)
-
-    @property
-    def pose_topic(self) -> Topic:
-        return Topic(f"{self.name}/pose", RobotPose)
-
-    @property
-    def scan_topic(self) -> Topic:
-        return Topic(f"{self.name}/scan", LaserScan)
+        self.event_topic = Topic(f"{name}/event", RobotEvent)
+        self.pose_topic = Topic(f"{name}/pose", RobotPose)
+        self.scan_topic = Topic(f"{name}/scan", LaserScan)
 
     @property
     def inputs(self) -> tuple[Input, ...]:
@@ -374,7 +365,7 @@ class Stack:
         event = np.asarray(source.reset(seed=seed, start=start) if start is not None else source.reset(seed=seed), dtype=float)
         order = [self[name] for name in self.wiring.order if name != self.source.name]
         declared = {node.name: {t.name: t for t in node.outputs} for node in order}
-        reads = {node.name: [(i.topic.name, i.delayed) for i in map(_as_input, node.inputs)] for node in order}
+        reads = {node.name: [(i.topic.name, i.delayed) for i in map(as_input, node.inputs)] for node in order}
         dt = info.dt or 1.0
         try:
             for tick in range(ticks):
@@ -430,10 +421,6 @@ class Stack:
                 bus.publish(declared[topic], message)
             except TypeError as exc:
                 raise LayerError(f"{node.name!r}: {exc}") from exc
-
-
-def _as_input(item: Any) -> Input:
-    return item if isinstance(item, Input) else Input(item)
 
 
 def _outputs_of(node: Any) -> tuple[Topic, ...]:

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping, Sequence
 import attrs
 import numpy as np
 
-from hpsl.bus import Input, Message, Topic, messages_equal
+from hpsl.bus import Input, Message, Topic, as_input, messages_equal
 from hpsl.errors import HpslError
 from hpsl.layers.base import RunInfo
 
@@ -71,11 +71,10 @@ def _check_description(node: Any) -> tuple[list[Input], dict[str, Topic]]:
             _fail(node, f"params ({type(params).__name__}) must be frozen (@attrs.frozen)")
     inputs = []
     for item in node.inputs:
-        if isinstance(item, Topic):
-            item = Input(item)
-        if not isinstance(item, Input):
+        try:
+            inputs.append(as_input(item))
+        except TypeError:
             _fail(node, f"inputs must be Topic or Input, got {item!r}")
-        inputs.append(item)
     names = [i.topic.name for i in inputs]
     if len(set(names)) != len(names):
         _fail(node, f"an input topic is declared twice: {names}")

@@ -77,6 +77,14 @@ class ObservationParams:
         if not np.all(np.isfinite(vals)) or np.any(vals <= 0):
             raise ValueError(f"eps must be finite and > 0, got {value!r}")
 
+    @classmethod
+    def controller(cls, eps: Any = None, alpha_hat: float = 0.9, **overrides: Any) -> "ObservationParams":
+        """The controller preset of SPEC section 3 (mean conjunction, match floor 0.65,
+        saturation at ``alpha_hat``), the settings that reproduce behaviors best."""
+        values = dict(eps=eps, alpha_hat=alpha_hat, conjunction="mean", match_floor=0.65, saturation=alpha_hat)
+        values.update(overrides)
+        return cls(**values)
+
     @history.validator
     def _check_history(self, _a: Any, value: Any) -> None:
         if value is not None and (not isinstance(value, int) or value < 1):
@@ -109,7 +117,7 @@ class _FuzzyBackend:
     def __init__(self, params: ObservationParams):
         self.params = params
         self.psl = None
-        self.eps_vec: np.ndarray | None = None
+        self.eps: np.ndarray | None = None
 
     def train(self, demonstrations: Sequence[Any]) -> None:
         from hpsl.psl import FuzzyPSL
@@ -123,15 +131,11 @@ class _FuzzyBackend:
         for i, demo in enumerate(demonstrations):
             self.psl.learn(_events_of(demo, i), context=demo.label)
         # The cone widths per dimension, for the prediction error (dim is fixed by the first learn).
-        self.eps_vec = np.broadcast_to(np.asarray(eps, dtype=float), (self.psl.dim,)).copy()
+        self.eps = np.broadcast_to(np.asarray(eps, dtype=float), (self.psl.dim,)).copy()
 
     @property
     def contexts(self) -> tuple[str, ...]:
         return tuple(self.psl.contexts) if self.psl is not None else ()
-
-    @property
-    def eps(self) -> np.ndarray | None:
-        return self.eps_vec
 
     def needed_history(self) -> int:
         return max(1, int(self.psl.max_length)) if self.psl is not None else 1

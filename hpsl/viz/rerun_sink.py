@@ -109,18 +109,23 @@ class RerunSink:
     application_id, recording_id
         Identify the recording (a fixed ``recording_id`` makes files comparable).
     flush_every
-        Ticks between ``send_columns`` batches.
+        Ticks between ``send_columns`` batches. ``None``: 1000 for a file or an
+        explicit recording (each batch costs one call per entity, about 70 for the
+        default stack, so fewer batches cost less; see ``benchmarks/bench_logging.py``),
+        50 for a live viewer (2.5 s at 20 Hz, so the viewer stays nearly current).
     blueprint
         Send :func:`default_blueprint` as the default layout.
     """
 
     def __init__(self, path: str | Path | None = None, *, spawn: bool = False, connect: str | None = None,
                  recording: Any = None, application_id: str = "hpsl", recording_id: str | None = None,
-                 flush_every: int = 200, blueprint: bool = True):
+                 flush_every: int | None = None, blueprint: bool = True):
         rr = _rerun()
         targets = sum(x is not None and x is not False for x in (path, connect, recording)) + bool(spawn)
         if targets != 1:
             raise ValueError("give exactly one of path=, spawn=True, connect= or recording=")
+        if flush_every is None:
+            flush_every = 50 if (spawn or connect is not None) else 1000
         if not isinstance(flush_every, int) or flush_every < 1:
             raise ValueError(f"flush_every must be a positive int, got {flush_every!r}")
         self._rr = rr
