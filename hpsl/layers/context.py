@@ -169,9 +169,7 @@ class ContextLayerBase(LayerBase):
 
     def train(self, state: ContextState, demonstrations: Sequence[Any]) -> None:
         """Take the context names from the demonstrations' labels (first appearance order)."""
-        names = labels_in_order(demonstrations)
-        extra = [s for d in demonstrations for s in (getattr(d, "step_labels", None) or ()) if s not in names]
-        state.contexts = tuple(dict.fromkeys((*names, *extra)))
+        state.contexts = labels_in_order(demonstrations)
         state.trained = True
         state.reset()
 

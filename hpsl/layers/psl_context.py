@@ -15,9 +15,10 @@ evidence is that layer's ``λ``; the layer below reads the prediction ``c*`` fro
 the published message (``predicted_next``) and keeps it alive the same way. Both positions use the same topics as :class:`BayesianContextLayer`, so
 the two swap in one line.
 
-Training sequences: demonstrations with ``step_labels`` each give the run-length
-compressed sequence of their labels; when none has step labels, the order of the
-demonstrations' labels (compressed the same way) is the one context sequence.
+Training sequences: a demonstration whose ``step_labels`` switch between known
+contexts gives the run-length compressed sequence of them, and the order of the
+demonstrations' labels (compressed the same way) is one more sequence: the order in
+which the teacher showed the behaviors.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from typing import Any, Sequence
 import attrs
 import numpy as np
 
-from hpsl.layers.base import Inputs, Outputs
+from hpsl.layers.base import Inputs, Outputs, labels_in_order
 from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _positive, _unit, keep_share
 from hpsl.layers.messages import ContextMatch, Responsibility
 
@@ -68,11 +69,23 @@ def _compressed(labels: Sequence[str]) -> list[str]:
 
 
 def context_sequences(demonstrations: Sequence[Any]) -> list[list[str]]:
-    """The context sequences a PSL context layer trains on (see the module docstring)."""
-    with_steps = [d for d in demonstrations if getattr(d, "step_labels", None)]
-    if with_steps:
-        return [_compressed(d.step_labels) for d in with_steps]
-    return [_compressed([d.label for d in demonstrations])]
+    """The context sequences a PSL context layer trains on (see the module docstring).
+
+    Each demonstration whose ``step_labels`` name two or more contexts (all of them
+    demonstration labels, i.e. contexts the layers below know) gives its compressed
+    step-label sequence; the order of the demonstrations' labels, compressed, is one
+    more sequence when it holds two or more contexts.
+    """
+    known = set(labels_in_order(demonstrations))
+    sequences = []
+    for demo in demonstrations:
+        steps = _compressed(getattr(demo, "step_labels", None) or ())
+        if len(steps) >= 2 and set(steps) <= known:
+            sequences.append(steps)
+    order = _compressed([d.label for d in demonstrations])
+    if len(order) >= 2:
+        sequences.append(order)
+    return sequences
 
 
 class PSLContextState(ContextState):
@@ -116,7 +129,7 @@ class PSLContextLayer(ContextLayerBase):
 
         demonstrations = list(demonstrations)
         state.library = DiscretePSL(max_length=self.params.max_length)
-        sequences = [s for s in context_sequences(demonstrations) if len(s) >= 2]
+        sequences = context_sequences(demonstrations)
         if sequences:
             state.library.learn_many(sequences)
         super().train(state, demonstrations)

@@ -80,11 +80,18 @@ def test_unknown_context_and_untrained_are_errors():
         PSLContextParams(bias=1.5)
 
 
-def test_context_sequences_from_labels_or_step_labels():
+def test_context_sequences_from_labels_and_step_labels():
     demos = rotation_demonstrations() * 2
     assert context_sequences(demos) == [["ccw", "cw", "ccw", "cw"]]
-    stepped = ScriptedDemonstration("mixed", np.zeros((6, 2)), step_labels=("a", "a", "b", "b", "c", "a"))
-    assert context_sequences([demos[0], stepped]) == [["a", "b", "c", "a"]]
+    events = np.zeros((6, 2))
+    a, b, c = (ScriptedDemonstration(x, events, step_labels=(x,) * 6) for x in "abc")
+    stepped = ScriptedDemonstration("a", events, step_labels=("a", "a", "b", "b", "c", "a"))
+    # one-behavior demonstrations add nothing of their own; the label order is a sequence
+    assert context_sequences([a, b, c]) == [["a", "b", "c"]]
+    assert context_sequences([a, b, c, stepped]) == [["a", "b", "c", "a"], ["a", "b", "c", "a"]]
+    # step labels naming no demonstrated context (a task's sub-skills) are not used
+    task = ScriptedDemonstration("task", events, step_labels=("load", "load", "unload", "unload", "x", "x"))
+    assert context_sequences([a, task]) == [["a", "task"]]
 
 
 def test_psl_context_predicts_the_next_context_and_keeps_it_alive():
