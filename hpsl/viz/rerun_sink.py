@@ -131,6 +131,7 @@ class RerunSink:
         self._rr = rr
         self.flush_every = flush_every
         bp = default_blueprint() if blueprint else None
+        self.path: Path | None = None
         if recording is not None:
             self.recording = recording
             if bp is not None:
@@ -183,8 +184,8 @@ class RerunSink:
         self._closed = True
         self.flush()
         self.recording.flush()
-        if getattr(self, "path", None) is not None:
-            self.recording.disconnect()
+        if self.path is not None:
+            self.recording.disconnect()  # closes the file so that it can be read at once
 
     # ------------------------------------------------------------------ handlers
     def _dim(self, d: int) -> str:

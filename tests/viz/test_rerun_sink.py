@@ -131,3 +131,27 @@ def test_explicit_recording_stream_is_used_not_the_global_one(tmp_path):
     sink = RerunSink(recording=stream, blueprint=False)
     assert sink.recording is stream
     assert rr.get_global_data_recording() is None
+
+
+def test_messages_of_other_classes_are_logged_generically(tmp_path):
+    import attrs
+
+    from hpsl.bus import Message, Topic
+
+    @attrs.frozen(kw_only=True, eq=False)
+    class Battery(Message):
+        charge: float
+        cells: int
+        charging: bool
+
+    sink = RerunSink(tmp_path / "generic.rrd", recording_id="generic")
+    topic = Topic("battery/state", Battery)
+    for tick, charge in enumerate([0.9, 0.8, 0.75]):
+        sink.on_message(topic, Battery(tick=tick, source="battery", charge=charge, cells=4, charging=False))
+    sink.close()
+    rec = read_recording(tmp_path / "generic.rrd")
+    ticks, charge = rec.scalars("battery/state/charge")
+    np.testing.assert_array_equal(ticks, [0, 1, 2])
+    np.testing.assert_allclose(charge, [0.9, 0.8, 0.75])
+    np.testing.assert_allclose(rec.scalars("battery/state/cells")[1], [4, 4, 4])
+    assert "/battery/state/charging" not in rec.entities  # booleans are not time series
