@@ -150,8 +150,7 @@ class RunResult:
 def _node_seeds(seed: int | None, n: int) -> list[int | None]:
     if seed is None:
         return [None] * n
-    # Independent, reproducible streams per node: inserting a node does not change the others' seeds
-    # only if appended, which is the documented trade-off of positional seeding.
+    # One independent stream per node, by position in the stack (layers, then modules).
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
 
 
@@ -426,7 +425,7 @@ class Stack:
 def _outputs_of(node: Any) -> tuple[Topic, ...]:
     try:
         return tuple(node.outputs)
-    except Exception:  # a context layer not yet connected has outputs; unconnected inputs may raise
+    except Exception:  # a node that needs wiring first; build_wiring reports it properly later
         return ()
 
 

@@ -26,7 +26,7 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Input, Topic, delayed
-from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, RunInfo, labels_in_order
+from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, labels_in_order
 from hpsl.layers.messages import ContextMatch, EventPrediction, Responsibility, RobotEvent
 
 __all__ = ["ObservationLayer", "ObservationParams", "ObservationState"]
