@@ -99,7 +99,7 @@ def test_a_broken_plugin_is_named():
 
 def test_listing_names_imports_no_heavy_dependency():
     code = ("import sys, hpsl.registry as r; r.layers.names(); r.modules.names(); "
-            "import hpsl.stack, hpsl.layers, hpsl.modules, hpsl.bus; "
+            "import hpsl.stack, hpsl.layers, hpsl.modules, hpsl.bus, hpsl.testing, hpsl.viz; "
             "print(sorted(m for m in ('rerun', 'dartpy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
