@@ -143,6 +143,7 @@ modules.register("psl-inverse", "hpsl.modules.inverse:PSLInverse")
 modules.register("forward", "hpsl.modules.forward:ForwardModule")
 modules.register("reactive-fallback", "hpsl.modules.fallback:ReactiveFallback")
 modules.register("trust-arbiter", "hpsl.modules.arbiter:TrustArbiter")
+modules.register("nearest-neighbour-inverse", "hpsl.modules.cloning:NearestNeighbourInverse")
 
 _loaded_plugins: set[str] = set()
 

@@ -4,13 +4,14 @@ Modules follow the layer contract of :mod:`hpsl.layers.base`.
 """
 
 from hpsl.modules.arbiter import ArbiterParams, TrustArbiter
+from hpsl.modules.cloning import CloningParams, NearestNeighbourInverse
 from hpsl.modules.fallback import FallbackParams, ReactiveFallback
 from hpsl.modules.forward import ForwardModule, ForwardParams
 from hpsl.modules.inverse import InverseParams, PSLInverse
 
 __all__ = [
-    "ArbiterParams", "FallbackParams", "ForwardModule", "ForwardParams", "InverseParams",
-    "PSLInverse", "ReactiveFallback", "TrustArbiter", "default_modules",
+    "ArbiterParams", "CloningParams", "FallbackParams", "ForwardModule", "ForwardParams", "InverseParams",
+    "NearestNeighbourInverse", "PSLInverse", "ReactiveFallback", "TrustArbiter", "default_modules",
 ]
 
 

@@ -1,0 +1,130 @@
+"""A behavior-cloning inverse module, the non-PSL alternative to :class:`PSLInverse`.
+
+It learns the teacher's policy directly: from every demonstration the pairs
+(observation ``y_t``, the action ``u_t`` the teacher issued next) and, when running,
+answers an observation with the mean action of its ``k`` nearest training
+observations. Distances are measured like PSL's cones, ``max_d |y_d - x_d| / eps_d``,
+and the trust is ``1 - distance`` to the nearest one (0 beyond one cone width), so the
+arbiter falls back on the reactive module when the robot is somewhere it was never
+shown.
+
+It publishes on ``<name>/command`` with the default name ``"inverse"``, the same topic
+as :class:`PSLInverse`: ``stack.replace("inverse", NearestNeighbourInverse())`` swaps
+the two.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import attrs
+import numpy as np
+
+from hpsl.bus import Input, Topic
+from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs
+from hpsl.layers.messages import Command, RobotEvent
+
+__all__ = ["CloningParams", "NearestNeighbourInverse"]
+
+
+def _positive_int(_inst: Any, attr: Any, value: Any) -> None:
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise ValueError(f"{attr.name} must be a positive int, got {value!r}")
+
+
+@attrs.frozen
+class CloningParams:
+    """Parameters of :class:`NearestNeighbourInverse`.
+
+    Attributes
+    ----------
+    k
+        Neighbours averaged.
+    n_action, eps
+        Action size and per-dimension widths of the whole event; ``None`` takes them
+        from the demonstrations' layout.
+    """
+
+    k: int = attrs.field(default=3, validator=_positive_int)
+    n_action: int | None = None
+    eps: tuple[float, ...] | None = attrs.field(
+        default=None, converter=lambda v: None if v is None else tuple(float(x) for x in np.atleast_1d(v)))
+
+
+class CloningState(LayerState):
+    """The training pairs (learned); nothing runs between ticks."""
+
+    def __init__(self, seed: int | None = None):
+        super().__init__(seed)
+        self.n_action: int | None = None
+        self.scale: np.ndarray | None = None
+        self.observations = np.zeros((0, 0))
+        self.actions = np.zeros((0, 0))
+
+    def _snapshot(self) -> dict[str, Any]:
+        return {"n_action": self.n_action, "observations": self.observations.copy(), "actions": self.actions.copy()}
+
+
+class NearestNeighbourInverse(LayerBase):
+    """k-nearest-neighbour behavior cloning from observation to the next action."""
+
+    default_name = "inverse"
+    params_type = CloningParams
+
+    def __init__(self, params: CloningParams | None = None, *, name: str | None = None, period: int = 1,
+                 event_topic: str = "robot/event"):
+        super().__init__(params, name=name, period=period)
+        self.event_topic = event_topic
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        return (Input(Topic(self.event_topic, RobotEvent)),)
+
+    @property
+    def command_topic(self) -> Topic:
+        return Topic(f"{self.name}/command", Command)
+
+    @property
+    def outputs(self) -> tuple[Topic, ...]:
+        return (self.command_topic,)
+
+    def new_state(self, seed: int | None = None) -> CloningState:
+        return CloningState(seed)
+
+    def train(self, state: CloningState, demonstrations: Sequence[Any]) -> None:
+        """Collect (y_t, u_t) from every demonstration: ``u_t`` is the action part of event ``t+1``."""
+        demonstrations = list(demonstrations)
+        layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
+        n = self.params.n_action if self.params.n_action is not None else getattr(layout, "n_action", None)
+        eps = self.params.eps if self.params.eps is not None else getattr(layout, "eps", None)
+        if n is None or eps is None:
+            raise ValueError(f"{self.name!r} needs n_action and eps: give them or demonstrations with a layout")
+        obs, act = [], []
+        for i, demo in enumerate(demonstrations):
+            events = np.asarray(demo.events, dtype=float)
+            if events.ndim != 2 or events.shape[1] != len(eps) or len(events) < 2:
+                raise ValueError(f"demonstration #{i} needs (T >= 2, {len(eps)}) events, got shape {events.shape}")
+            obs.append(events[:-1, n:])
+            act.append(events[1:, :n])
+        state.n_action = n
+        state.scale = 1.0 / np.asarray(eps[n:], dtype=float)
+        state.observations = np.vstack(obs) * state.scale
+        state.actions = np.vstack(act)
+        state.trained = True
+
+    def step(self, state: CloningState, tick: int, inputs: Inputs) -> Outputs:
+        if not state.trained:
+            raise ValueError(f"{self.name!r} has not been trained")
+        msg = inputs[self.event_topic]
+        if msg is None:
+            raise ValueError(f"{self.name!r}: no event on {self.event_topic!r} at tick {tick}")
+        y = np.asarray(msg.event[state.n_action:], dtype=float) * state.scale
+        if y.shape[0] != state.observations.shape[1]:
+            raise ValueError(f"{self.name!r}: event has {y.shape[0]} observation dimensions, "
+                             f"trained on {state.observations.shape[1]}")
+        dist = np.max(np.abs(state.observations - y), axis=1)  # cone distance, as PSL's conditions
+        k = min(self.params.k, len(dist))
+        nearest = np.argpartition(dist, k - 1)[:k]
+        command = state.actions[nearest].mean(axis=0)
+        trust = max(0.0, 1.0 - float(dist[nearest].min()))
+        return {self.command_topic.name: Command(tick=tick, source=self.name, command=command, trust=trust)}
