@@ -240,3 +240,14 @@ def test_from_spec_builds_through_the_registry(demos):
         Stack.from_spec({"layers": ["nope"]})
     with pytest.raises(ValueError, match="layers\\[0\\]: expected a registered name"):
         Stack.from_spec({"layers": [42]})
+
+
+def test_runs_on_the_dart_world_too(demos):
+    pytest.importorskip("dartpy")
+    from hpsl.worlds.dart import DartWorld
+
+    stack = two_layer().train(demos)  # demonstrated in the fake world, reproduced in DART
+    result = stack.run(DartWorld(room(), seed=3), 100, seed=0, start=(1.6, 2.1, 0.05))
+    assert result.dominant("context") == ["wander"] * 100
+    assert result.bumps == 0
+    assert np.linalg.norm(result.poses[-1, :2] - result.poses[0, :2]) > 1.2
