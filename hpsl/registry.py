@@ -116,6 +116,21 @@ class Registry:
         """Instantiate the implementation registered as ``name``."""
         return self.get(name)(*args, **kwargs)
 
+    def name_of(self, implementation: Any) -> str:
+        """The name ``implementation`` (a class or factory) is registered under.
+
+        Raises
+        ------
+        UnknownName
+            It is not registered.
+        """
+        dotted = f"{getattr(implementation, '__module__', '')}:{getattr(implementation, '__qualname__', '')}"
+        for name, target in self._entries.items():
+            if target is implementation or target == dotted:
+                return name
+        raise UnknownName(f"{dotted} is not a registered {self.kind}; register it "
+                          f"(hpsl.registry.{self.kind}s.register(name, cls)) to refer to it by name")
+
     def names(self) -> tuple[str, ...]:
         """Registered names, sorted."""
         return tuple(sorted(self._entries))

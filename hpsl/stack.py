@@ -147,6 +147,10 @@ class RunResult:
         return [names[i] for i in np.argmax(self.responsibility[layer], axis=1)]
 
 
+_STACK_KIND = "Stack"
+_STACK_VERSION = 1
+
+
 def _node_seeds(seed: int | None, n: int) -> list[int | None]:
     if seed is None:
         return [None] * n
@@ -301,6 +305,65 @@ class Stack:
                 raise KeyError(f"no layer or module named {name!r} (have: {[n.name for n in self.nodes]})")
             modules = tuple(new if i == mods[0] else n for i, n in enumerate(modules))
         return Stack(layers, modules, **self._options)
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: Any) -> None:
+        """Write the stack (its description and everything it learned) to one pickle-free ``.npz``.
+
+        Every layer and module must be registered in :mod:`hpsl.registry` (that is how
+        :meth:`load` finds its class) and expose ``spec()`` (as :class:`LayerBase` does).
+        The write is atomic.
+        """
+        from hpsl import registry
+        from hpsl.psl._io import save_arrays
+
+        def describe(reg: Any, node: Any) -> dict[str, Any]:
+            spec = getattr(node, "spec", None)
+            if not callable(spec):
+                raise TypeError(f"{node.name!r} ({type(node).__name__}) has no spec(); it cannot be saved")
+            return {"type": reg.name_of(type(node)), **spec()}
+
+        layers, modules = self._given
+        description = {"layers": [describe(registry.layers, n) for n in layers],
+                       "modules": [describe(registry.modules, n) for n in modules], **self._options}
+        nodes_meta: dict[str, Any] = {}
+        arrays: dict[str, np.ndarray] = {}
+        for name, state in self._states.items():
+            meta, learned = state.learned()
+            nodes_meta[name] = {"trained": state.trained, "meta": meta}
+            arrays.update({f"{name}.{key}": np.asarray(value) for key, value in learned.items()})
+        save_arrays(path, _STACK_KIND, _STACK_VERSION, {"stack": description, "nodes": nodes_meta}, arrays)
+
+    @classmethod
+    def load(cls, path: Any) -> "Stack":
+        """Read a stack written by :meth:`save`, trained as it was saved.
+
+        Raises
+        ------
+        FileNotFoundError
+            No such file.
+        hpsl.errors.FileFormatError
+            Not a stack file, truncated, or its content does not fit the registered classes.
+        """
+        from hpsl.errors import FileFormatError
+        from hpsl.psl._io import load_arrays
+
+        meta, arrays = load_arrays(path, _STACK_KIND, (_STACK_VERSION,))
+        try:
+            stack = cls.from_spec(meta["stack"])
+            nodes = meta["nodes"]
+            if set(nodes) != set(stack._states):
+                raise ValueError(f"saved nodes {sorted(nodes)} differ from the rebuilt {sorted(stack._states)}")
+            for name, state in stack._states.items():
+                prefix = f"{name}."
+                learned = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+                if nodes[name]["trained"]:
+                    state.restore(nodes[name]["meta"], learned)
+        except FileFormatError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FileFormatError(f"{path} does not hold a stack these classes can rebuild: {exc}") from exc
+        return stack
 
     # ------------------------------------------------------------------ learning
     def train(self, demonstrations: Iterable[Any]) -> "Stack":

@@ -104,3 +104,12 @@ def test_listing_names_imports_no_heavy_dependency():
             "print(sorted(m for m in ('rerun', 'dartpy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_name_of_finds_lazy_and_direct_entries():
+    assert registry.layers.name_of(PSLContextLayer) == "psl-context"
+    reg = Registry("layer")
+    reg.register("direct", BayesianContextLayer)
+    assert reg.name_of(BayesianContextLayer) == "direct"
+    with pytest.raises(UnknownName, match="is not a registered layer"):
+        reg.name_of(PSLContextLayer)

@@ -251,3 +251,35 @@ def test_runs_on_the_dart_world_too(demos):
     assert result.dominant("context") == ["wander"] * 100
     assert result.bumps == 0
     assert np.linalg.norm(result.poses[-1, :2] - result.poses[0, :2]) > 1.2
+
+
+def test_save_and_load_a_trained_stack(demos, tmp_path):
+    from hpsl.errors import FileFormatError
+    from hpsl.modules import NearestNeighbourInverse
+
+    stack = Stack([ObservationLayer(), BayesianContextLayer(), PSLContextLayer(period=5)],
+                  [NearestNeighbourInverse(), *default_modules()[1:]]).train(demos * 2)
+    path = tmp_path / "stack.npz"
+    stack.save(path)
+    loaded = Stack.load(path)
+    assert loaded.wiring.order == stack.wiring.order
+    assert messages_equal(loaded.snapshot(), stack.snapshot())
+    a = stack.run(FakeWorld(room(), seed=5), 50, seed=1, start=(1.6, 2.1, 0.1))
+    b = loaded.run(FakeWorld(room(), seed=5), 50, seed=1, start=(1.6, 2.1, 0.1))
+    np.testing.assert_array_equal(a.events, b.events)
+    np.testing.assert_array_equal(a.responsibility["psl-context"], b.responsibility["psl-context"])
+    # the discrete observation learner round-trips too
+    discrete = Stack([ObservationLayer(ObservationParams(learner="discrete", eps=0.3)), BayesianContextLayer()])
+    discrete.train(rotation_demonstrations()).save(tmp_path / "discrete.npz")
+    again = Stack.load(tmp_path / "discrete.npz")
+    events = rotation_events(1, 20)
+    np.testing.assert_array_equal(discrete.run(Replay(events), 20).responsibility["context"],
+                                  again.run(Replay(events), 20).responsibility["context"])
+    # broken files and unregistered parts are clear errors
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(path.read_bytes()[:500])
+    with pytest.raises(FileFormatError):
+        Stack.load(truncated)
+    with pytest.raises(KeyError, match="is not a registered module"):
+        Stack([ObservationLayer(ObservationParams(eps=0.3))], [Broken("raise")], command_topic=None).save(
+            tmp_path / "x.npz")

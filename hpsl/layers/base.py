@@ -17,6 +17,9 @@ not declared, a message of the wrong class, or a message with another ``tick`` o
 from __future__ import annotations
 
 import copy
+import os
+import tempfile
+from pathlib import Path
 from typing import Any, Iterable, Mapping, Protocol, Sequence, runtime_checkable
 
 import attrs
@@ -24,7 +27,8 @@ import numpy as np
 
 from hpsl.bus import Input, Message, Topic
 
-__all__ = ["Layer", "LayerBase", "LayerState", "RunInfo", "Inputs", "Outputs", "check_params", "labels_in_order"]
+__all__ = ["Layer", "LayerBase", "LayerState", "RunInfo", "Inputs", "Outputs", "check_params", "labels_in_order",
+           "learner_from_bytes", "learner_to_bytes"]
 
 Inputs = Mapping[str, "Message | None"]
 Outputs = Mapping[str, Message]
@@ -87,12 +91,46 @@ class LayerState:
         snap["trained"] = self.trained
         return snap
 
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """What was learned, as JSON-able ``meta`` and numpy ``arrays`` (for :meth:`Stack.save`).
+
+        The default: nothing is learned. Subclasses that learn override this and :meth:`restore`.
+        """
+        return {}, {}
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        """Take back what :meth:`learned` returned; the state counts as trained and is reset."""
+        self.trained = True
+        self.reset()
+
     def _clear_running(self) -> None:
         """Reset the running part; override in subclasses."""
 
     def _snapshot(self) -> dict[str, Any]:
         """The subclass's state as plain values; override in subclasses."""
         return {}
+
+
+def learner_to_bytes(learner: Any) -> np.ndarray:
+    """A PSL learner's own file (``learner.save``) as a uint8 array, to embed in a stack file."""
+    fd, tmp = tempfile.mkstemp(suffix=".npz")
+    os.close(fd)
+    try:
+        learner.save(tmp)
+        return np.frombuffer(Path(tmp).read_bytes(), dtype=np.uint8).copy()
+    finally:
+        os.unlink(tmp)
+
+
+def learner_from_bytes(cls: type, blob: np.ndarray) -> Any:
+    """The inverse of :func:`learner_to_bytes`: ``cls.load`` on the embedded file."""
+    fd, tmp = tempfile.mkstemp(suffix=".npz")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(np.asarray(blob, dtype=np.uint8).tobytes())
+        return cls.load(tmp)
+    finally:
+        os.unlink(tmp)
 
 
 @runtime_checkable
@@ -148,6 +186,8 @@ class LayerBase:
 
     default_name = "layer"
     params_type: type | None = None
+    spec_fields: tuple[str, ...] = ()
+    """Constructor keywords beyond params/name/period, stored as same-named attributes (for :meth:`spec`)."""
 
     def __init__(self, params: Any = None, *, name: str | None = None, period: int = 1):
         if self.params_type is not None:
@@ -178,6 +218,16 @@ class LayerBase:
 
     def step(self, state: LayerState, tick: int, inputs: Inputs) -> Outputs:
         raise NotImplementedError
+
+    def spec(self) -> dict[str, Any]:
+        """The constructor keywords that rebuild this description (JSON-able), for :meth:`Stack.save`."""
+        out: dict[str, Any] = {"name": self.name, "period": self.period}
+        if self.params is not None:
+            out["params"] = attrs.asdict(self.params)  # tuples become lists: JSON
+        for field in self.spec_fields:
+            value = getattr(self, field)
+            out[field] = list(value) if isinstance(value, tuple) else value
+        return out
 
     def renamed(self, name: str) -> "LayerBase":
         """A copy of this description under another name (its topics follow the name)."""

@@ -72,6 +72,13 @@ class ContextState(LayerState):
         self.contexts: tuple[str, ...] = ()
         self._clear_running()
 
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        return {"contexts": list(self.contexts)}, {}
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        self.contexts = tuple(meta["contexts"])
+        super().restore(meta, arrays)
+
     def _clear_running(self) -> None:
         k = len(self.contexts)
         self.lam = np.full(k, 1.0 / k) if k else np.zeros(0)

@@ -26,7 +26,8 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Input, Topic, delayed
-from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, labels_in_order
+from hpsl.layers.base import (Inputs, LayerBase, LayerState, Outputs, labels_in_order, learner_from_bytes,
+                              learner_to_bytes)
 from hpsl.layers.messages import ContextMatch, EventPrediction, Responsibility, RobotEvent
 
 __all__ = ["ObservationLayer", "ObservationParams", "ObservationState"]
@@ -149,6 +150,18 @@ class _FuzzyBackend:
         members = {c: (p.membership if p.event is not None else None) for c, p in per_context.items()}
         return combined.event, float(combined.trust), combined.hypothesis, members
 
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        if self.psl is None:
+            return {}, {}
+        return {}, {"library": learner_to_bytes(self.psl), "eps": self.eps}
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        from hpsl.psl import FuzzyPSL
+
+        if "library" in arrays:
+            self.psl = learner_from_bytes(FuzzyPSL, arrays["library"])
+            self.eps = np.asarray(arrays["eps"], dtype=float)
+
     def snapshot(self) -> dict[str, Any]:
         if self.psl is None:
             return {"hypotheses": ()}
@@ -215,6 +228,20 @@ class _DiscreteBackend:
         best = max(weights, key=weights.get)  # dict order breaks ties: first context wins
         return np.asarray(best, dtype=float) * self.cell, weights[best] / total, None, members
 
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        if self.cell is None:
+            return {}, {}
+        arrays = {f"library{i}": learner_to_bytes(lib) for i, lib in enumerate(self.libraries.values())}
+        return {"contexts": list(self.libraries)}, {"cell": self.cell, **arrays}
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        from hpsl.psl.discrete import DiscretePSL
+
+        if "cell" in arrays:
+            self.cell = np.asarray(arrays["cell"], dtype=float)
+            self.libraries = {c: learner_from_bytes(DiscretePSL, arrays[f"library{i}"])
+                              for i, c in enumerate(meta["contexts"])}
+
     def snapshot(self) -> dict[str, Any]:
         return {"hypotheses": {c: tuple((tuple(h.body), h.head, h.hits, h.matches) for h in lib.hypotheses)
                                for c, lib in self.libraries.items()}}
@@ -225,9 +252,21 @@ class ObservationState(LayerState):
 
     def __init__(self, params: ObservationParams, seed: int | None = None):
         super().__init__(seed)
+        self.learner = params.learner
         self.backend = _FuzzyBackend(params) if params.learner == "fuzzy" else _DiscreteBackend(params)
         self.history_limit = params.history
         self._clear_running()
+
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        meta, arrays = self.backend.learned()
+        return {"learner": self.learner, **meta}, arrays
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        if meta.get("learner") != self.learner:
+            raise ValueError(f"the saved observation layer used the {meta.get('learner')!r} learner, "
+                             f"this one is {self.learner!r}")
+        self.backend.restore(meta, arrays)
+        super().restore(meta, arrays)
 
     def _clear_running(self) -> None:
         self.history: deque[np.ndarray] = deque(maxlen=self._history_len())
@@ -266,6 +305,7 @@ class ObservationLayer(LayerBase):
 
     default_name = "observation"
     params_type = ObservationParams
+    spec_fields = ("event_topic",)
 
     def __init__(self, params: ObservationParams | None = None, *, name: str | None = None,
                  period: int = 1, event_topic: str = "robot/event", prior_topic: str | None = None):

@@ -32,7 +32,7 @@ from typing import Any, Sequence
 import attrs
 import numpy as np
 
-from hpsl.layers.base import Inputs, Outputs, labels_in_order
+from hpsl.layers.base import Inputs, Outputs, labels_in_order, learner_from_bytes, learner_to_bytes
 from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _positive, _unit, keep_share
 from hpsl.layers.messages import ContextMatch, Responsibility
 
@@ -97,6 +97,18 @@ class PSLContextState(ContextState):
     def __init__(self, seed: int | None = None):
         self.library = None
         super().__init__(seed)
+
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        meta, arrays = super().learned()
+        if self.library is not None:
+            arrays = {**arrays, "library": learner_to_bytes(self.library)}
+        return meta, arrays
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        from hpsl.psl.discrete import DiscretePSL
+
+        self.library = learner_from_bytes(DiscretePSL, arrays["library"]) if "library" in arrays else None
+        super().restore(meta, arrays)
 
     def _clear_running(self) -> None:
         super()._clear_running()

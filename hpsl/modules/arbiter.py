@@ -47,6 +47,7 @@ class TrustArbiter(LayerBase):
 
     default_name = "arbiter"
     params_type = ArbiterParams
+    spec_fields = ("candidates",)
 
     def __init__(self, params: ArbiterParams | None = None, *, name: str | None = None, period: int = 1,
                  candidates: tuple[str, ...] = ("inverse/command", "fallback/command")):

@@ -61,6 +61,19 @@ class CloningState(LayerState):
         self.observations = np.zeros((0, 0))
         self.actions = np.zeros((0, 0))
 
+    def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        if self.n_action is None:
+            return {}, {}
+        return {"n_action": self.n_action}, {"scale": self.scale, "observations": self.observations,
+                                              "actions": self.actions}
+
+    def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        if "n_action" in meta:
+            self.n_action = int(meta["n_action"])
+            self.scale, self.observations, self.actions = (np.asarray(arrays[k], dtype=float)
+                                                           for k in ("scale", "observations", "actions"))
+        super().restore(meta, arrays)
+
     def _snapshot(self) -> dict[str, Any]:
         return {"n_action": self.n_action, "observations": self.observations.copy(), "actions": self.actions.copy()}
 
@@ -70,6 +83,7 @@ class NearestNeighbourInverse(LayerBase):
 
     default_name = "inverse"
     params_type = CloningParams
+    spec_fields = ("event_topic",)
 
     def __init__(self, params: CloningParams | None = None, *, name: str | None = None, period: int = 1,
                  event_topic: str = "robot/event"):

@@ -68,6 +68,7 @@ class ReactiveFallback(LayerBase):
 
     default_name = "fallback"
     params_type = FallbackParams
+    spec_fields = ("event_topic",)
 
     def __init__(self, params: FallbackParams | None = None, *, name: str | None = None, period: int = 1,
                  event_topic: str = "robot/event"):

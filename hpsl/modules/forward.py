@@ -30,6 +30,7 @@ class ForwardModule(LayerBase):
 
     default_name = "forward"
     params_type = ForwardParams
+    spec_fields = ("prediction_topic",)
 
     def __init__(self, params: ForwardParams | None = None, *, name: str | None = None, period: int = 1,
                  prediction_topic: str = "observation/prediction"):

@@ -66,6 +66,7 @@ class PSLInverse(LayerBase):
 
     default_name = "inverse"
     params_type = InverseParams
+    spec_fields = ("prediction_topic",)
 
     def __init__(self, params: InverseParams | None = None, *, name: str | None = None, period: int = 1,
                  prediction_topic: str = "observation/prediction"):
