@@ -11,7 +11,10 @@ fails with :class:`ContractError` naming the broken rule:
 3. the same seed gives the same state: two fresh states with one seed, trained
    and stepped alike, have equal snapshots and publish equal messages;
 4. reset works: after a run, ``reset(seed)`` brings the state back to what it
-   was after training and start, and a second run publishes the same messages.
+   was after training and start, and a second run publishes the same messages;
+5. what was learned saves: ``state.learned()`` is JSON-able metadata and plain
+   arrays, and a fresh state given them by ``restore`` equals the trained one
+   (checked when ``demonstrations`` are given).
 
 A new implementation's test is then a few lines::
 
@@ -22,6 +25,7 @@ A new implementation's test is then a few lines::
 
 from __future__ import annotations
 
+import json
 from typing import Any, Callable, Mapping, Sequence
 
 import attrs
@@ -129,6 +133,24 @@ def _same_log(a: list, b: list) -> str | None:
     return None
 
 
+def _check_learned(node: Any, demonstrations: Sequence[Any], seed: int, info: RunInfo, expected: dict) -> None:
+    trained = node.new_state(seed)
+    node.train(trained, demonstrations)
+    meta, arrays = trained.learned()
+    try:
+        json.dumps(meta, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        _fail(node, f"learned() metadata is not JSON: {exc}")
+    for key, value in arrays.items():
+        if not isinstance(value, np.ndarray) or value.dtype == object:
+            _fail(node, f"learned() array {key!r} is not a plain numpy array")
+    fresh = node.new_state(seed)
+    fresh.restore(json.loads(json.dumps(meta)), {k: v.copy() for k, v in arrays.items()})
+    node.start(fresh, info)
+    if not messages_equal(fresh.snapshot(), expected):
+        _fail(node, "a state restored from learned() differs from the trained one")
+
+
 def check_contract(node: Any, feed: Callable[[int], Mapping[str, Any]], *,
                    demonstrations: Sequence[Any] | None = None, info: RunInfo | None = None,
                    ticks: int = 20, seed: int = 0) -> ContractReport:
@@ -188,6 +210,8 @@ def check_contract(node: Any, feed: Callable[[int], Mapping[str, Any]], *,
         _fail(node, "reset(seed) did not bring the state back to where it was after train/start")
     if (why := _same_log(_run(node, state_a, feed, inputs, outputs, ticks), log_a)) is not None:
         _fail(node, f"after reset the node published other messages: {why}")
+    if demonstrations is not None:
+        _check_learned(node, demonstrations, seed, info, start_a)
     return ContractReport(steps=len(log_a), published=published)
 
 

@@ -105,3 +105,15 @@ def test_contract_check_catches_a_layer_that_forgets_its_reset():
     bad = Forgetful(ObservationParams(eps=0.3)).connect(Topic("robot/event", RobotEvent), None)
     with pytest.raises(ContractError, match="reset"):
         check_contract(bad, feed(rotation_events(1, 10)), demonstrations=rotation_demonstrations(), ticks=10)
+
+
+def test_contract_check_catches_a_state_that_does_not_save_what_it_learned():
+    class Amnesic(ObservationLayer):
+        def new_state(self, seed=None):
+            state = super().new_state(seed)
+            state.learned = lambda: ({"learner": "fuzzy"}, {})  # forgets the library
+            return state
+
+    bad = Amnesic(ObservationParams(eps=0.3)).connect(Topic("robot/event", RobotEvent), None)
+    with pytest.raises(ContractError, match="restored from learned"):
+        check_contract(bad, feed(rotation_events(1, 10)), demonstrations=rotation_demonstrations(), ticks=10)
