@@ -384,9 +384,12 @@ class Bus:
             try:
                 sink.on_message(declared, message)
             except Exception as exc:  # a broken viewer must not end a robot run
-                self._disable(sink, exc)
+                self.disable_sink(sink, exc)
 
-    def _disable(self, sink: MessageSink, exc: BaseException) -> None:
+    def disable_sink(self, sink: MessageSink, exc: BaseException) -> None:
+        """Stop showing messages to ``sink`` because of ``exc``; warn and log it."""
+        if sink not in self._sinks:
+            return
         self._sinks.remove(sink)
         self.disabled_sinks.append((sink, exc))
         text = f"sink {type(sink).__name__} failed ({type(exc).__name__}: {exc}) and was disabled"
@@ -419,7 +422,7 @@ class Bus:
             try:
                 close()
             except Exception as exc:
-                self._disable(sink, exc)
+                self.disable_sink(sink, exc)
 
 
 class MessageRecorder:

@@ -421,7 +421,10 @@ class Stack:
         for sink in sinks:
             bus.add_sink(sink)
             if callable(getattr(sink, "start", None)):
-                sink.start(info)
+                try:
+                    sink.start(info)
+                except Exception as exc:  # as for on_message: report, disable, run on
+                    bus.disable_sink(sink, exc)
         collector = _Collector(self, ticks)
         scan_beams = _laser_dims(layout, info.laser_angles)
         event = np.asarray(source.reset(seed=seed, start=start) if start is not None else source.reset(seed=seed), dtype=float)
@@ -433,11 +436,12 @@ class Stack:
             for tick in range(ticks):
                 if tick > 0:
                     command = bus.read(self.command_topic, delayed=True) if self.command_topic else None
-                    if command is None:
-                        n_action = getattr(layout, "n_action", 0)
-                        event = np.asarray(source.step(np.zeros(n_action)), dtype=float)
-                    else:
-                        event = np.asarray(source.step(np.asarray(command.command)), dtype=float)
+                    u = np.zeros(getattr(layout, "n_action", 0)) if command is None else np.asarray(command.command)
+                    try:
+                        event = np.asarray(source.step(u), dtype=float)
+                    except Exception as exc:
+                        raise LayerError(f"the source ({type(source).__name__}) failed at tick {tick}: "
+                                         f"{type(exc).__name__}: {exc}") from exc
                 self._publish_source(bus, source, tick, event, dt, scan_beams, info.laser_angles)
                 for node in order:
                     if tick % node.period:

@@ -283,3 +283,26 @@ def test_save_and_load_a_trained_stack(demos, tmp_path):
     with pytest.raises(KeyError, match="is not a registered module"):
         Stack([ObservationLayer(ObservationParams(eps=0.3))], [Broken("raise")], command_topic=None).save(
             tmp_path / "x.npz")
+
+
+def test_a_failing_source_or_sink_start_is_reported():
+    demos = rotation_demonstrations()
+    stack = Stack([ObservationLayer(ObservationParams(eps=0.3)), BayesianContextLayer()]).train(demos)
+
+    class Stalling(Replay):
+        def step(self, command):
+            if self._t == 4:
+                raise RuntimeError("motor driver fault")
+            return super().step(command)
+
+    with pytest.raises(LayerError, match=r"the source \(Stalling\) failed at tick 5: RuntimeError: motor driver fault"):
+        stack.run(Stalling(rotation_events(1, 10)), 10)
+
+    class BadStart(MessageRecorder):
+        def start(self, info):
+            raise OSError("no display")
+
+    sink = BadStart()
+    with pytest.warns(RuntimeWarning, match="sink BadStart failed .*no display"):
+        stack.run(Replay(rotation_events(1, 10)), 10, sinks=[sink])
+    assert sink.messages == {}
