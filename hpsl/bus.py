@@ -318,7 +318,11 @@ def to_dot(graph: Any) -> str:
 
 @runtime_checkable
 class MessageSink(Protocol):
-    """Observes every message published on a bus (rerun, recorders, loggers)."""
+    """Observes every message published on a bus (rerun, recorders, loggers).
+
+    A sink may also have ``start(info)``, which :meth:`hpsl.stack.Stack.run` calls
+    with the run's :class:`hpsl.layers.RunInfo` before the first tick.
+    """
 
     def on_message(self, topic: Topic, message: Message) -> None: ...
 
