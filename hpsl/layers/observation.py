@@ -185,7 +185,7 @@ class _DiscreteBackend:
         return tuple(int(v) for v in np.rint(np.asarray(event, dtype=float) / self.cell))
 
     def train(self, demonstrations: Sequence[Any]) -> None:
-        from hpsl.psl.discrete import DiscretePSL
+        from hpsl.psl import DiscretePSL
 
         if self.cell is None:
             dim = _events_of(demonstrations[0], 0).shape[1] if demonstrations else 1
@@ -235,7 +235,7 @@ class _DiscreteBackend:
         return {"contexts": list(self.libraries)}, {"cell": self.cell, **arrays}
 
     def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        from hpsl.psl.discrete import DiscretePSL
+        from hpsl.psl import DiscretePSL
 
         if "cell" in arrays:
             self.cell = np.asarray(arrays["cell"], dtype=float)

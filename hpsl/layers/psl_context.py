@@ -105,7 +105,7 @@ class PSLContextState(ContextState):
         return meta, arrays
 
     def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        from hpsl.psl.discrete import DiscretePSL
+        from hpsl.psl import DiscretePSL
 
         self.library = learner_from_bytes(DiscretePSL, arrays["library"]) if "library" in arrays else None
         super().restore(meta, arrays)
@@ -140,7 +140,7 @@ class PSLContextLayer(ContextLayerBase):
 
     def train(self, state: PSLContextState, demonstrations: Sequence[Any]) -> None:
         """Learn the context names, then the context sequences with a discrete PSL."""
-        from hpsl.psl.discrete import DiscretePSL
+        from hpsl.psl import DiscretePSL
 
         demonstrations = list(demonstrations)
         state.library = DiscretePSL(max_length=self.params.max_length)
