@@ -30,6 +30,11 @@ STRATEGIES = ("paper7", "paper6")
 _FILE_KIND = "FuzzyPSL"
 _FILE_VERSION = 1
 
+# Memberships at or below this count as no match, so that a condition exactly on the
+# edge of its cone (or of the match floor) does not match by a rounding error; values
+# this close are also ties (in the match set and in center-of-max).
+_TOL = 1e-12
+
 
 class _Rows:
     """A growable 2-D (or 1-D) numpy array with amortised O(1) appends."""
@@ -54,6 +59,29 @@ class _Rows:
         return self.data[: self.n]
 
 
+class _Cols:
+    """A growable (D, n) array, one column per row appended: reductions over the
+    dimensions then run across contiguous rows of D, which is what numpy does fastest."""
+
+    __slots__ = ("data", "n")
+
+    def __init__(self, dim: int, capacity: int = 64):
+        self.data = np.zeros((dim, capacity))
+        self.n = 0
+
+    def append(self, col) -> int:
+        if self.n == self.data.shape[1]:
+            grown = np.zeros((self.data.shape[0], 2 * self.n))
+            grown[:, : self.n] = self.data[:, : self.n]
+            self.data = grown
+        self.data[:, self.n] = col
+        self.n += 1
+        return self.n - 1
+
+    def view(self) -> np.ndarray:
+        return self.data[:, : self.n]
+
+
 class _Level:
     """All hypotheses of one body length, with contiguous arrays for vectorised matching.
 
@@ -71,7 +99,7 @@ class _Level:
 
     def __init__(self, dim: int):
         self.ids = _Rows(None, np.int64)          # hypothesis index
-        self.cond = _Rows(dim)                    # scaled center of the level's own (oldest) condition
+        self.cond = _Cols(dim)                    # scaled centers of the level's own (oldest) conditions
         self.parent_pos = _Rows(None, np.int64)   # position of the parent in the level above
         self.grid: dict[tuple, list[int]] | None = None
         self.key_dims: np.ndarray | None = None
@@ -80,13 +108,13 @@ class _Level:
     def appended(self, pos: int) -> None:
         """Keep the grid up to date after row ``pos`` was appended."""
         if self.grid is not None:
-            key = tuple(np.floor(self.cond.data[pos, self.key_dims]).astype(np.int64).tolist())
+            key = tuple(np.floor(self.cond.data[self.key_dims, pos]).astype(np.int64).tolist())
             self.grid.setdefault(key, []).append(pos)
         if self.ids.n >= self.rebuild_at:
             self._rebuild()
 
     def _rebuild(self) -> None:
-        cond = self.cond.view()
+        cond = self.cond.view().T
         spread = cond.std(axis=0)
         dims: list[int] = []
         corr = np.corrcoef(cond, rowvar=False) if cond.shape[1] > 1 else np.ones((1, 1))
@@ -114,8 +142,9 @@ class _Level:
         """Rows that can lie within ``reach`` of ``e_s`` in every key dimension (None: no index)."""
         if self.grid is None:
             return None
-        lo = np.floor(e_s[self.key_dims] - reach).astype(np.int64).tolist()
-        hi = np.floor(e_s[self.key_dims] + reach).astype(np.int64).tolist()
+        # a margin far above rounding: a larger candidate set is always safe
+        lo = np.floor(e_s[self.key_dims] - reach - 1e-9).astype(np.int64).tolist()
+        hi = np.floor(e_s[self.key_dims] + reach + 1e-9).astype(np.int64).tolist()
         get = self.grid.get
         found = [rows for key in itertools.product(*(range(a, b + 1) for a, b in zip(lo, hi)))
                  if (rows := get(key)) is not None]
@@ -166,16 +195,19 @@ class FuzzyPrediction:
 
     def membership(self, event) -> float:
         """The aggregated prediction set evaluated at ``event``: ``max_h M(h) E_h(event)``."""
-        e = self._library._check_event(event, "event")
         if self.weights.size == 0:
+            e = np.asarray(event, dtype=np.float64)
+            if e.ndim != 1 or not np.all(np.isfinite(e)):
+                raise ValueError(f"event must be a finite 1-D vector, got {event!r}")
             return 0.0
+        e = self._library._check_event(event, "event")
         m = self._library._membership(self._heads_scaled, e * self._library._inv_eps)
         return float(np.max(self.weights * m))
 
 
 def _no_prediction(library: "FuzzyPSL") -> FuzzyPrediction:
     return FuzzyPrediction(None, 0.0, None, np.zeros(0), np.zeros(0, np.int64),
-                           np.zeros((0, library.dim)), library)
+                           np.zeros((0, library.dim or 0)), library)
 
 
 class FuzzyPSL:
@@ -248,6 +280,7 @@ class FuzzyPSL:
         self._reach = 1.0 - self.match_floor if conjunction in ("min", "product") else None
         self._eps_given = eps_arr
         self._dim: int | None = None
+        self._levels: list[_Level] = []
         self._contexts: list[str] = []
         self._context_pos: dict[str, int] = {}
         if eps_arr.ndim == 1:
@@ -400,23 +433,37 @@ class FuzzyPSL:
         return lam / lam.sum()
 
     # ------------------------------------------------------------------ core math
-    def _membership(self, centers_s: np.ndarray, e_s: np.ndarray) -> np.ndarray:
-        """Cone membership of scaled event ``e_s`` in each row of ``centers_s`` (SPEC section 3)."""
-        d = np.abs(centers_s - e_s)
+    def _cone(self, d: np.ndarray, axis: int) -> np.ndarray:
+        """Membership from scaled absolute distances ``d`` (overwritten), dimensions along
+        ``axis``: the cone of SPEC section 3 under the chosen conjunction and match floor."""
         conj = self.conjunction
         if conj == "min":
-            m = 1.0 - d.max(axis=1)
+            m = 1.0 - d.max(axis=axis)
         elif conj == "product":
-            m = np.prod(np.maximum(1.0 - d, 0.0), axis=1)
-        elif conj == "mean":
-            m = np.maximum(1.0 - d, 0.0).mean(axis=1)
-        else:  # rms of the per-dimension misses
-            miss = np.minimum(d, 1.0)
-            m = 1.0 - np.sqrt(np.mean(miss * miss, axis=1))
+            np.subtract(1.0, d, out=d)
+            np.maximum(d, 0.0, out=d)
+            m = d.prod(axis=axis)
+        elif conj == "mean":  # mean of max(0, 1 - d) = 1 - mean of min(d, 1)
+            np.minimum(d, 1.0, out=d)
+            m = 1.0 - d.sum(axis=axis) / self._dim
+        else:  # rms of the per-dimension misses min(d, 1)
+            np.minimum(d, 1.0, out=d)
+            np.multiply(d, d, out=d)
+            m = 1.0 - np.sqrt(d.sum(axis=axis) / self._dim)
         b = self.match_floor
         if b > 0.0:
-            return np.where(m > b, (m - b) / (1.0 - b), 0.0)
-        return np.maximum(m, 0.0)
+            return np.where(m > b + _TOL, (m - b) / (1.0 - b), 0.0)
+        return np.where(m > _TOL, m, 0.0)
+
+    def _membership(self, centers_s: np.ndarray, e_s: np.ndarray) -> np.ndarray:
+        """Membership of scaled event ``e_s`` in each row of ``centers_s`` (n, D)."""
+        return self._cone(np.abs(centers_s - e_s), axis=1)
+
+    def _condition_membership(self, cols: np.ndarray, e_s: np.ndarray) -> np.ndarray:
+        """Membership of scaled event ``e_s`` in each column of ``cols`` (D, n)."""
+        d = np.subtract(cols, e_s[:, None])
+        np.abs(d, out=d)
+        return self._cone(d, axis=0)
 
     def _match(self, hist_s: np.ndarray, newest: int) -> list[np.ndarray]:
         """α of every hypothesis, per level, against the scaled history ending at row ``newest``.
@@ -431,11 +478,11 @@ class FuzzyPSL:
         e_s = hist_s[newest]
         cand = first.candidates(e_s, self._reach) if self._reach is not None else None
         if cand is None:
-            a = self._membership(first.cond.view(), e_s)
+            a = self._condition_membership(first.cond.view(), e_s)
         else:
             a = np.zeros(first.ids.n)
             if cand.size:
-                a[cand] = self._membership(first.cond.data[cand], e_s)
+                a[cand] = self._condition_membership(first.cond.data[:, cand], e_s)
         alphas = [a]
         depth = min(len(levels), newest + 1)
         for ell in range(1, depth):
@@ -446,7 +493,7 @@ class FuzzyPSL:
             cand = np.flatnonzero(pa)
             nxt = np.zeros(level.ids.n)
             if cand.size:
-                m = self._membership(level.cond.data[cand], hist_s[newest - ell])
+                m = self._condition_membership(level.cond.data[:, cand], hist_s[newest - ell])
                 nxt[cand] = np.minimum(pa[cand], m)
             a = nxt
             alphas.append(a)
@@ -493,7 +540,7 @@ class FuzzyPSL:
                 a = alphas[ell]
                 amax = a.max()
                 if amax > 0.0:
-                    pos = np.flatnonzero(a == amax)
+                    pos = np.flatnonzero(a >= amax - _TOL)
                     return self._levels[ell].ids.data[pos], a[pos]
             return empty
         # best-match: highest α anywhere, then the longest among those
@@ -504,7 +551,7 @@ class FuzzyPSL:
         if best <= 0.0:
             return empty
         for ell in range(len(alphas) - 1, -1, -1):
-            pos = np.flatnonzero(alphas[ell] == best)
+            pos = np.flatnonzero(alphas[ell] >= best - _TOL)
             if pos.size:
                 return self._levels[ell].ids.data[pos], alphas[ell][pos]
         return empty  # pragma: no cover
@@ -535,7 +582,7 @@ class FuzzyPSL:
             sq = e_at * e_at
             event = (sq @ heads) / sq.sum()
         else:
-            tops = w == w[top]
+            tops = w >= w[top] - _TOL
             if tops.sum() == 1:
                 event = heads[top].copy()
             else:  # center of max: midpoint of the extreme head centers reaching the maximum
@@ -543,17 +590,24 @@ class FuzzyPSL:
         return FuzzyPrediction(event, trust, int(ids[top]), w, ids, heads_s, self)
 
     def _pairwise(self, ids: np.ndarray) -> np.ndarray | None:
+        """``pair[h, j] = E_h(center of head j)`` for the Paper VI defuzzification."""
         if self.strategy != "paper6" or ids.size == 0:
             return None
         heads_s = self._head_s.data[ids]
-        # pair[h, j] = E_h(center of head j)
-        return np.stack([self._membership(heads_s, heads_s[j]) for j in range(ids.size)], axis=1)
+        n = ids.size
+        pair = np.empty((n, n))
+        rows = max(1, 2_000_000 // (n * self._dim))  # bound the (rows, n, D) temporary
+        for lo in range(0, n, rows):
+            d = np.abs(heads_s[lo:lo + rows, None, :] - heads_s[None, :, :])
+            pair[lo:lo + rows] = self._cone(d, axis=2)
+        return pair
 
     # ------------------------------------------------------------------ prediction
     def _prepare(self, history) -> np.ndarray | None:
-        if self._dim is None:
-            return None
+        """The scaled part of ``history`` matching can use; ``None`` for an empty library."""
         hist = self._check_events(history, "history")
+        if self._dim is None or not self._contexts or len(self) == 0:
+            return None
         keep = max(1, self.max_length)
         return hist[-keep:] * self._inv_eps
 
@@ -564,9 +618,8 @@ class FuzzyPSL:
         all contexts equal.
         """
         hist_s = self._prepare(history)
-        if hist_s is None or not self._contexts or len(self) == 0:
-            return _no_prediction(self) if self._dim is not None else FuzzyPrediction(
-                None, 0.0, None, np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 0)), self)
+        if hist_s is None:
+            return _no_prediction(self)
         lam = self._lambda(responsibilities)
         ids, alpha = self._match_set(self._match(hist_s, hist_s.shape[0] - 1))
         if ids.size == 0:
@@ -578,8 +631,8 @@ class FuzzyPSL:
                               ) -> tuple[FuzzyPrediction, dict[str, FuzzyPrediction]]:
         """The combined prediction and one per context (as if ``λ(C) = 1``), from one matching pass."""
         hist_s = self._prepare(history)
-        if hist_s is None or not self._contexts or len(self) == 0:
-            none = self.predict(np.zeros((1, self._dim or 1))) if self._dim else _no_prediction(self)
+        if hist_s is None:
+            none = _no_prediction(self)
             return none, {c: none for c in self._contexts}
         k = len(self._contexts)
         lam = self._lambda(responsibilities)
@@ -639,12 +692,11 @@ class FuzzyPSL:
 
         Returns the trace of what was predicted for each ``events[t+1]`` before learning from it.
         """
-        if self._dim is None:
-            arr = np.asarray(events, dtype=np.float64)
-            if arr.ndim != 2:
-                raise ValueError(f"events must be a 2-D array (T, D), got shape {arr.shape}")
-            self._init_dim(arr.shape[1])
         ev = self._check_events(events, "demonstration", min_rows=2)
+        if not isinstance(context, str) or not context:
+            raise TypeError(f"context names are non-empty strings, got {context!r}")
+        if self._dim is None:  # only once the demonstration is known to be valid
+            self._init_dim(ev.shape[1])
         k = self.add_context(context)
         ev_s = ev * self._inv_eps
         T = ev.shape[0]
@@ -738,6 +790,11 @@ class FuzzyPSL:
                     if not -1 <= p < i:
                         raise FileFormatError(f"{path}: hypothesis {i} has invalid parent {p}")
                     lib._add_hypothesis(None if p < 0 else p, cond[i], head[i])
+                for name, arr in (("cond", cond), ("head", head), ("num", num), ("den", den)):
+                    if not np.all(np.isfinite(arr)):
+                        raise FileFormatError(f"{path}: array {name!r} holds NaN or inf")
+                if np.any(den < 0) or np.any(num < -1e-9) or np.any(num > den * (1 + 1e-9) + 1e-12):
+                    raise FileFormatError(f"{path}: confidences outside 0 <= num <= den")
                 lib._num[:n, :k] = num
                 lib._den[:n, :k] = den
         except (KeyError, TypeError, ValueError) as exc:

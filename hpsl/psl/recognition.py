@@ -16,6 +16,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hpsl.psl.fuzzy import FuzzyPSL
+
 
 def bayes_responsibility(prev, matches, sigma2: float = 5.0, floor: float = 1e-3) -> np.ndarray:
     """One Bayesian responsibility update (Paper VII eq. 11, with the corrected sign).
@@ -58,9 +60,27 @@ def bayes_responsibility(prev, matches, sigma2: float = 5.0, floor: float = 1e-3
     return floor + (1.0 - k * floor) * post
 
 
-def _history_window(library) -> int | None:
-    n = getattr(library, "max_length", None)
-    return None if n is None else max(1, int(n))
+def _history_window(library) -> int:
+    """How much history a prediction of ``library`` can use: its longest body.
+
+    Passing only that much keeps a pass over a stream linear in its length.
+    """
+    if isinstance(library, FuzzyPSL):
+        return max(1, library.max_length)  # the actual longest body
+    return max([1] + [len(h.body) for h in library.hypotheses])
+
+
+def _check_nu(nu) -> int:
+    if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or nu < 1:
+        raise ValueError(f"nu must be a positive int (steps in the window), got {nu!r}")
+    return int(nu)
+
+
+def _stream(stream, what: str = "stream"):
+    seq = stream if isinstance(stream, np.ndarray) else list(stream)
+    if len(seq) == 0:
+        raise ValueError(f"the {what} is empty")
+    return seq
 
 
 def bayesian_responsibilities(library, events, sigma2: float = 5.0, floor: float = 1e-3,
@@ -71,17 +91,17 @@ def bayesian_responsibilities(library, events, sigma2: float = 5.0, floor: float
     with the event that arrives. Returns ``λ`` of shape (T, K), columns in the order of
     ``library.contexts``; row 0 is the prior.
     """
-    ev = np.asarray(events, dtype=np.float64)
     contexts = library.contexts
     if not contexts:
         raise ValueError("the library has no contexts; learn demonstrations first")
+    ev = library._check_events(events, "stream")
     k = len(contexts)
     lam = np.full(k, 1.0 / k) if prior is None else library._lambda(prior)
     out = np.zeros((ev.shape[0], k))
     out[0] = lam
     window = _history_window(library)
     for t in range(1, ev.shape[0]):
-        start = 0 if window is None else max(0, t - window)
+        start = max(0, t - window)
         _, per = library.predict_with_contexts(ev[start:t], lam)
         matches = np.array([per[c].membership(ev[t]) for c in contexts])
         lam = bayes_responsibility(lam, matches, sigma2, floor)
@@ -114,17 +134,14 @@ def psle_responsibilities(libraries: Mapping[str, object], stream, nu: int = 10)
     """
     if not libraries:
         raise ValueError("psle_responsibilities needs at least one behavior library")
-    if nu < 1:
-        raise ValueError(f"nu must be >= 1, got {nu}")
-    seq = stream if isinstance(stream, np.ndarray) else list(stream)
+    nu = _check_nu(nu)
+    seq = _stream(stream)
     T = len(seq)
-    if T == 0:
-        raise ValueError("the stream is empty")
     score = np.zeros((T, len(libraries)))
     for b, lib in enumerate(libraries.values()):
         window = _history_window(lib)
         for t in range(1, T):
-            start = 0 if window is None else max(0, t - window)
+            start = max(0, t - window)
             score[t, b] = 1.0 - _miss(lib, seq[start:t], seq[t])
     return _windowed_mean(score, nu)
 
@@ -141,7 +158,7 @@ def activation_profile(library, demonstrations: Sequence) -> dict[int, float]:
     for demo in demonstrations:
         seq = demo if isinstance(demo, np.ndarray) else list(demo)
         for t in range(1, len(seq)):
-            start = 0 if window is None else max(0, t - window)
+            start = max(0, t - window)
             h = library.explain(seq[start:t], seq[t])
             steps += 1
             if h is not None:
@@ -160,17 +177,14 @@ def pslh_responsibilities(library, training: Mapping[str, Sequence], stream,
     """
     if not training:
         raise ValueError("pslh_responsibilities needs at least one behavior")
-    if nu < 1:
-        raise ValueError(f"nu must be >= 1, got {nu}")
+    nu = _check_nu(nu)
+    seq = _stream(stream)
     profiles = [activation_profile(library, demos) for demos in training.values()]
-    seq = stream if isinstance(stream, np.ndarray) else list(stream)
     T = len(seq)
-    if T == 0:
-        raise ValueError("the stream is empty")
     window = _history_window(library)
     explained: list[int | None] = [None]
     for t in range(1, T):
-        start = 0 if window is None else max(0, t - window)
+        start = max(0, t - window)
         explained.append(library.explain(seq[start:t], seq[t]))
     B = len(profiles)
     out = np.full((T, B), 1.0 / B)
@@ -214,6 +228,9 @@ def recognition_error(lam, truth) -> float:
     truth = np.asarray(truth, dtype=np.float64)
     if lam.shape != truth.shape or lam.ndim != 2:
         raise ValueError(f"lam {lam.shape} and truth {truth.shape} must both be (T, B)")
-    if np.any(lam < 0) or np.any(truth < 0) or not np.all(np.isfinite(lam)):
-        raise ValueError("responsibilities must be finite and >= 0")
+    if lam.shape[0] == 0 or lam.shape[1] == 0:
+        raise ValueError(f"need at least one step and one behavior, got shape {lam.shape}")
+    for name, arr in (("lam", lam), ("truth", truth)):
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ValueError(f"{name} must be finite and >= 0")
     return float(np.mean(np.abs(_normalise_rows(lam) - _normalise_rows(truth))))

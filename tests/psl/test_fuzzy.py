@@ -343,3 +343,61 @@ def test_library_is_shared_between_contexts():
 
 def library_text_numeric(psl):
     return [(tuple(h.body.ravel()), tuple(h.head)) for h in psl.hypotheses]
+
+
+def test_condition_on_the_edge_of_the_match_floor_does_not_match():
+    # 1 - 0.7 is 0.30000000000000004 in floats: without a tolerance the condition
+    # centered 0.7 away would "match" with alpha 8e-17 and take over the prediction
+    psl = FuzzyPSL(1.0, 0.9, match_floor=0.3)
+    for demo in ([[0.0], [5.0], [9.0]], [[3.0], [5.0], [20.0]], [[0.0], [5.0], [9.0]]):
+        psl.learn(demo, "a")
+    assert psl._match(np.array([[0.7], [5.0]]), 1)[1].max() == 0.0
+    assert psl.predict([[0.7], [5.0]]).trust == psl.predict([[0.71], [5.0]]).trust < 1.0
+
+
+def test_alpha_ties_within_rounding_share_the_match_set():
+    psl = build([1.0], [(None, [0.2], [0.0]), (None, [0.4], [10.0])])
+    alphas = psl._match(np.array([[0.3]]), 0)[0]
+    assert alphas[0] != alphas[1]          # 0.9 and 0.8999999999999999
+    p = psl.predict([[0.3]])
+    assert sorted(p.hypotheses.tolist()) == [0, 1]
+    assert p.event[0] == 5.0               # center of max of a tie
+
+
+def test_failed_learn_does_not_fix_the_dimension():
+    psl = FuzzyPSL(0.5)
+    with pytest.raises(ValueError, match="at least 2"):
+        psl.learn(np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="NaN"):
+        psl.learn(np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]))
+    with pytest.raises(TypeError, match="context"):
+        psl.learn(np.zeros((3, 3)), context="")
+    assert psl.dim is None
+    psl.learn(np.zeros((3, 2)))
+    assert psl.dim == 2
+
+
+def test_untrained_library_predicts_nothing_clearly():
+    psl = FuzzyPSL(0.5)
+    p = psl.predict([[0.0]])
+    assert p.event is None and p.trust == 0.0 and p.membership([0.0]) == 0.0
+    combined, per = psl.predict_with_contexts([[0.0]])
+    assert combined.event is None and per == {}
+    assert psl.max_length == 0 and len(psl) == 0
+
+
+def test_load_refuses_non_finite_or_impossible_statistics(tmp_path):
+    from hpsl.psl._io import load_arrays, save_arrays
+
+    psl = two_context_library()
+    good = tmp_path / "good.npz"
+    psl.save(good)
+    meta, arrays = load_arrays(good, "FuzzyPSL")
+    for name, damage, message in (("cond", np.nan, "NaN or inf"), ("num", 7.0, "num <= den")):
+        bad = dict(arrays)
+        bad[name] = arrays[name].copy()
+        bad[name].flat[0] = damage
+        path = tmp_path / f"bad_{name}.npz"
+        save_arrays(path, "FuzzyPSL", 1, meta, bad)
+        with pytest.raises(FileFormatError, match=message):
+            FuzzyPSL.load(path)

@@ -165,3 +165,19 @@ def test_discrete_explain_picks_the_longest_right_hypothesis():
     assert text[d.explain(list("BCC"), "A")] == "CC>A"
     assert text[d.explain(list("C"), "A")] == "C>A"
     assert d.explain(list("AB"), "A") is None
+
+
+def test_recognition_inputs_are_checked(contextual_library):
+    truth = template(["up", "down"], ["up", "down"])
+    bad = truth.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(ValueError, match="truth must be finite"):
+        recognition_error(truth, bad)
+    with pytest.raises(ValueError, match="at least one step"):
+        recognition_error(np.zeros((0, 2)), np.zeros((0, 2)))
+    with pytest.raises(ValueError, match="nu must be a positive int"):
+        psle_responsibilities({"up": contextual_library}, pattern("up", 5), nu=2.5)
+    with pytest.raises(ValueError, match="empty"):
+        psle_responsibilities({"up": contextual_library}, np.zeros((0, 1)))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        bayesian_responsibilities(contextual_library, np.array([[0.0], [np.nan]]))
