@@ -3,9 +3,9 @@
 dartpy is imported here only (through :func:`hpsl.errors.require`), when a world is
 built. Every box of a :class:`~hpsl.worlds.description.WorldDescription` becomes a static
 (welded) skeleton named ``box:<name>``; collisions use the Bullet detector, which stops a
-SERVO-driven robot at walls; sensor rays are cast with ``CollisionGroup.raycast`` against
-a group holding only the static shapes and placed objects, so the robot never sees its
-own body. :func:`description_from_file` reads the boxes of a URDF, SDF or ``.skel``
+SERVO-driven robot at walls; sensor rays are cast with ``CollisionGroup.raycast`` on a
+group of DART's own collision detector (exact at box edges, unlike Bullet's raycast)
+holding only the static shapes and placed objects, so the robot never sees its own body. :func:`description_from_file` reads the boxes of a URDF, SDF or ``.skel``
 file into a description, so such worlds also run in the fake world.
 """
 
@@ -108,8 +108,10 @@ class DartWorld(SimulatedRobot):
         self.skeleton = robot_dart.build_robot_skeleton(self.robot)
         self.world.addSkeleton(self.skeleton)
         self._body = self.skeleton.getBodyNode(0)
-        detector = self.world.getConstraintSolver().getCollisionDetector()
-        self._rays = detector.createCollisionGroup()
+        # Rays use DART's own detector: Bullet's raycast reports hits on a face's plane
+        # up to a few centimetres beyond the face's edge, which near box corners made
+        # beams metres too short. Contacts stay on Bullet (see build_world).
+        self._rays = dart.collision.DARTCollisionDetector().createCollisionGroup()
         for box in description.boxes:
             self._rays.addShapeFramesOf(self.world.getSkeleton(BOX_PREFIX + box.name))
         self._object_skeletons: dict[str, Any] = {}

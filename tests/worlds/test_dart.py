@@ -72,6 +72,31 @@ def test_dart_rays_equal_analytic_ray_box_intersections(pose):
     np.testing.assert_allclose(got, expected, atol=1e-6)
 
 
+def test_dart_laser_equals_analytic_rays_at_random_apartment_poses():
+    # Bullet's raycast used to report hits beyond a box's edge (metres off near corners,
+    # e.g. past the kitchen counter's end at the first pose); DART's detector is exact.
+    from hpsl.worlds import apartment
+    from hpsl.worlds.planning import GridPlanner
+    desc = apartment()
+    robot = KompaiLike(range_noise=0.0)
+    w = DartWorld(desc, robot=robot, seed=0)
+    boxes = BoxSet.of(desc.boxes)
+    planner = GridPlanner(desc, robot.radius, robot.height)
+    rng = np.random.default_rng(1)
+    x0, y0, x1, y1 = desc.bounds
+    poses = [(11.4043, 1.81, -2.1196)]
+    while len(poses) < 300:
+        p = (rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-math.pi, math.pi))
+        if planner.is_free(p):
+            poses.append(p)
+    for pose in poses:
+        w.reset(start=pose)
+        expected = ray_distances(boxes, np.array(pose[:2]), pose[2] + robot.ray_angles,
+                                 robot.ray_reach, robot.sensor_height)
+        np.testing.assert_allclose(w.ray_distances(), expected, atol=1e-6,
+                                   err_msg=f"pose {pose}")
+
+
 def test_fake_and_dart_agree_on_the_same_description():
     desc = room(6.0, 4.0).with_boxes([Box("table", (4.8, 1.0), (1.0, 0.8, 0.75),
                                           kind="furniture")])
