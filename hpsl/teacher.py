@@ -80,7 +80,7 @@ class Wait:
 
 @attrs.frozen
 class Straight:
-    """Drive straight ``distance`` metres (negative: backwards) without steering.
+    """Drive straight ``distance`` metres (negative: backwards), holding the heading.
 
     With ``push`` naming a placed object, the object is kept at its distance in front
     of the robot as it advances: the teacher's stand-in for the robot pushing it.
@@ -203,7 +203,8 @@ class _Recorder:
         """The pose as the teacher perceives it: ``reaction_delay`` seconds old."""
         return self.seen[0]
 
-    def step(self, v: float, omega: float, label: str, imperfect: bool = True) -> np.ndarray:
+    def step(self, v: float, omega: float, label: str, imperfect: bool = True,
+             turn_error: float = 1.0) -> np.ndarray:
         robot, imp = self.env.robot, self.imp
         if imperfect:
             a = imp.drift
@@ -219,7 +220,7 @@ class _Recorder:
                 v, omega = 0.0, 0.0
             elif v != 0 or omega != 0:
                 v = v * (1.0 + self.err_v)
-                omega = omega + self.err_w * robot.max_turn
+                omega = omega + self.err_w * robot.max_turn * turn_error
         if imp.levels:
             qv, qw = robot.max_speed / imp.levels, robot.max_turn / imp.levels
             v, omega = qv * round(v / qv), qw * round(omega / qw)
@@ -229,6 +230,10 @@ class _Recorder:
         self.poses.append(self.env.pose)
         self.seen.append(self.poses[-1])
         return event
+
+
+#: Heading-hold gain (1/s) of the teacher in :class:`Straight` segments.
+_STRAIGHT_GAIN = 2.0
 
 
 class Teacher:
@@ -277,9 +282,13 @@ class Teacher:
         env = self.env
         for obj in list(env.objects):
             env.remove_object(obj.name)
+        pose = self._start_pose(behavior.starts[0] if start is None else start, rng,
+                                tuple(behavior.objects))
+        # Move the robot to its start first: the behavior's objects may stand where the
+        # last demonstration left it, and an object may not be placed onto the robot.
+        env.reset(start=pose)
         for obj in behavior.objects:
             env.place_object(obj)
-        pose = self._start_pose(behavior.starts[0] if start is None else start, rng)
         first = env.reset(seed=int(rng.integers(2 ** 32)), start=pose)
         rec = _Recorder(env, self.imperfection, rng, first, behavior.script[0].label)
         for segment in behavior.script:
@@ -296,9 +305,10 @@ class Teacher:
         return [self.demonstrate(behavior, start=behavior.starts[k % len(behavior.starts)],
                                  seed=int(s.generate_state(1)[0])) for k, s in enumerate(seeds)]
 
-    def planner(self) -> GridPlanner:
-        """The route planner for the world as it is now (objects included), cached."""
-        key = tuple(self.env.objects)
+    def planner(self, objects: tuple[Box, ...] | None = None) -> GridPlanner:
+        """The route planner for the world with ``objects`` (default: the objects placed
+        now), cached."""
+        key = tuple(self.env.objects) if objects is None else objects
         if key not in self._planners:
             r = self.env.robot
             if len(self._planners) >= 4:  # objects move between demonstrations: keep a few
@@ -308,7 +318,8 @@ class Teacher:
         return self._planners[key]
 
     # -- starts ---------------------------------------------------------------------------
-    def _start_pose(self, start: Any, rng: np.random.Generator) -> np.ndarray:
+    def _start_pose(self, start: Any, rng: np.random.Generator,
+                    objects: tuple[Box, ...]) -> np.ndarray:
         desc = self.env.description
         if not isinstance(start, str):
             return desc.resolve_start(start)
@@ -322,7 +333,7 @@ class Teacher:
         if jitter == 0:
             return np.array([base[0], base[1], heading])
         region = next((r for r in desc.regions if r.name == start), None)
-        planner = self.planner()
+        planner = self.planner(objects)
         for _ in range(200):
             if region is not None:
                 xy = rng.uniform(region.min, region.max)
@@ -439,10 +450,16 @@ class Teacher:
             x, y, th = env.pose
             rel = np.array(pushed.center) - np.array([x, y])
             gap = float(rel @ np.array([math.cos(th), math.sin(th)]))
+        heading = float(env.pose[2])
         for _ in range(int((3.0 * abs(seg.distance) / abs(speed) + 5.0) / env.dt)):
             if np.linalg.norm(env.pose[:2] - start) >= abs(seg.distance):
                 return
-            rec.step(speed, 0.0, seg.label)
+            # A person driving straight steers back towards the heading they set off
+            # with, and their turn error shrinks with the pace (as their speed error
+            # does): the full turn-rate error of free driving let a short push swing
+            # the parcel off the pile.
+            steer = _STRAIGHT_GAIN * _wrap(heading - rec.pose[2])
+            rec.step(speed, steer, seg.label, turn_error=seg.pace)
             if pushed is not None:
                 x, y, th = env.pose
                 pushed = attrs.evolve(pushed, center=(x + gap * math.cos(th),

@@ -129,3 +129,25 @@ def test_teacher_drives_the_dart_world_to_the_goal():
     demo = Teacher(env, seed=1).demonstrate(apartment_behaviors()["Wake"], start="3")
     assert env.description.region("5").contains(*env.pose[:2])
     assert demo.layout == env.layout and len(demo) > 100
+
+
+def test_unload_pushes_the_parcel_onto_the_pile_for_several_seeds():
+    # Seed 2 used to swing the parcel off the pile: "drive straight" had the full
+    # turn-rate error of free driving during the 10 cm push.
+    env = FakeWorld(corridor(), robot=KheperaLike(), seed=0)
+    tasks = corridor_tasks()
+    for seed in range(6):
+        teacher = Teacher(env, seed=seed)
+        for name in ("Load", "Corridor", "Unload"):
+            teacher.demonstrate(tasks[name])
+        (parcel,) = env.objects
+        assert env.description.region("pile").contains(*parcel.center), (seed, parcel.center)
+
+
+def test_behavior_objects_may_stand_where_the_robot_was_left():
+    # place_object refuses an object on the robot: the teacher moves the robot to the
+    # start before it puts the behavior's objects down.
+    env = FakeWorld(corridor(), robot=KheperaLike(), seed=0)
+    env.reset(start=(0.07, 1.11, 0.0))  # where Load's parcel waits
+    demo = Teacher(env, seed=0).demonstrate(corridor_tasks()["Load"])
+    assert demo.step_labels[0] == "load" and env.objects == ()

@@ -54,11 +54,8 @@ class SimulatedRobot:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         pose = self.description.resolve_start(start)
-        boxes = self.description.boxes + self.objects
-        if disc_overlaps(BoxSet.of(boxes), pose[:2], self.robot.radius, 0.0, self.robot.height):
-            hit = [b.name for b in boxes
-                   if disc_overlaps(BoxSet.of([b]), pose[:2], self.robot.radius, 0.0,
-                                    self.robot.height)]
+        hit = self._under_robot(pose, self.description.boxes + self.objects)
+        if hit:
             raise ValueError(f"start pose {pose.tolist()} puts the {self.robot.name} robot "
                              f"(radius {self.robot.radius} m) inside {hit}")
         self._place(pose)
@@ -99,6 +96,12 @@ class SimulatedRobot:
         if any(b.name == box.name for b in self.description.boxes):
             raise ValueError(f"{box.name!r} names a fixed box of world "
                              f"{self.description.name!r}; objects need their own names")
+        # An object dropped onto the robot would pin it in the fake world while DART
+        # pushes it out: refuse it, so both worlds stay alike.
+        if self._under_robot(self.pose, [box]):
+            raise ValueError(f"object {box.name!r} at {list(box.center)} (size "
+                             f"{list(box.size)}) overlaps the {self.robot.name} robot at "
+                             f"{self.pose.round(3).tolist()} (radius {self.robot.radius} m)")
         self._objects[box.name] = box
         self._objects_changed()
 
@@ -108,6 +111,14 @@ class SimulatedRobot:
             raise KeyError(f"no placed object {name!r}; placed: {list(self._objects)}")
         del self._objects[name]
         self._objects_changed()
+
+    def _under_robot(self, pose: np.ndarray, boxes: Any) -> list[str]:
+        """Names of the ``boxes`` the robot's disc at ``pose`` overlaps."""
+        boxes = tuple(boxes)
+        args = (pose[:2], self.robot.radius, 0.0, self.robot.height)
+        if not boxes or not disc_overlaps(BoxSet.of(boxes), *args):
+            return []
+        return [b.name for b in boxes if disc_overlaps(BoxSet.of([b]), *args)]
 
     def world_angles(self, pose: np.ndarray) -> np.ndarray:
         return pose[2] + self._ray_angles

@@ -61,6 +61,13 @@ def _name(value: Any, where: str) -> str:
     return value
 
 
+def _normalise(instance: Any, fields: dict[str, Any]) -> None:
+    # Frozen attrs classes: store the checked values (tuples of floats), so a description
+    # built in Python equals the same one read from JSON.
+    for key, value in fields.items():
+        object.__setattr__(instance, key, value)
+
+
 def _check_keys(obj: Any, where: str, required: set[str], optional: set[str]) -> None:
     if not isinstance(obj, dict):
         raise WorldDescriptionError(f"{where} must be a JSON object, got {type(obj).__name__}")
@@ -101,19 +108,29 @@ class Box:
     z: float = 0.0
     kind: str = "wall"
 
+    def __attrs_post_init__(self) -> None:
+        _normalise(self, Box._checked(f"box {self.name!r}", self.name, self.center, self.size,
+                                      self.yaw, self.z, self.kind))
+
+    @staticmethod
+    def _checked(where: str, name: Any, center: Any, size: Any, yaw: Any, z: Any,
+                 kind: Any) -> dict[str, Any]:
+        if not isinstance(kind, str) or kind not in BOX_KINDS:
+            raise WorldDescriptionError(f"{where}.kind must be one of {BOX_KINDS}, got {kind!r}")
+        z = _number(z, f"{where}.z")
+        if z < 0:
+            raise WorldDescriptionError(f"{where}.z must be >= 0 (above the floor), got {z}")
+        return dict(name=_name(name, f"{where}.name"),
+                    center=_floats(center, 2, f"{where}.center"),
+                    size=_floats(size, 3, f"{where}.size", positive=True),
+                    yaw=_number(yaw, f"{where}.yaw"), z=z, kind=kind)
+
     @classmethod
     def from_json(cls, obj: Any, where: str = "box") -> "Box":
         _check_keys(obj, where, {"name", "center", "size"}, {"yaw", "z", "kind"})
-        kind = obj.get("kind", "wall")
-        if kind not in BOX_KINDS:
-            raise WorldDescriptionError(f"{where}.kind must be one of {BOX_KINDS}, got {kind!r}")
-        z = _number(obj.get("z", 0.0), f"{where}.z")
-        if z < 0:
-            raise WorldDescriptionError(f"{where}.z must be >= 0 (above the floor), got {z}")
-        return cls(name=_name(obj["name"], f"{where}.name"),
-                   center=_floats(obj["center"], 2, f"{where}.center"),
-                   size=_floats(obj["size"], 3, f"{where}.size", positive=True),
-                   yaw=_number(obj.get("yaw", 0.0), f"{where}.yaw"), z=z, kind=kind)
+        return cls(**cls._checked(where, obj["name"], obj["center"], obj["size"],
+                                  obj.get("yaw", 0.0), obj.get("z", 0.0),
+                                  obj.get("kind", "wall")))
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "kind": self.kind, "center": list(self.center),
@@ -149,17 +166,25 @@ class Region:
     max: tuple[float, float]
     label: str = ""
 
+    def __attrs_post_init__(self) -> None:
+        _normalise(self, Region._checked(f"region {self.name!r}", self.name, self.min,
+                                         self.max, self.label))
+
+    @staticmethod
+    def _checked(where: str, name: Any, lo: Any, hi: Any, label: Any) -> dict[str, Any]:
+        lo = _floats(lo, 2, f"{where}.min")
+        hi = _floats(hi, 2, f"{where}.max")
+        if not (lo[0] < hi[0] and lo[1] < hi[1]):
+            raise WorldDescriptionError(f"{where}: min {list(lo)} must be below max {list(hi)}")
+        if not isinstance(label, str):
+            raise WorldDescriptionError(f"{where}.label must be a string, got {label!r}")
+        return dict(name=_name(name, f"{where}.name"), min=lo, max=hi, label=label)
+
     @classmethod
     def from_json(cls, obj: Any, where: str = "region") -> "Region":
         _check_keys(obj, where, {"name", "min", "max"}, {"label"})
-        lo = _floats(obj["min"], 2, f"{where}.min")
-        hi = _floats(obj["max"], 2, f"{where}.max")
-        if not (lo[0] < hi[0] and lo[1] < hi[1]):
-            raise WorldDescriptionError(f"{where}: min {list(lo)} must be below max {list(hi)}")
-        label = obj.get("label", "")
-        if not isinstance(label, str):
-            raise WorldDescriptionError(f"{where}.label must be a string, got {label!r}")
-        return cls(name=_name(obj["name"], f"{where}.name"), min=lo, max=hi, label=label)
+        return cls(**cls._checked(where, obj["name"], obj["min"], obj["max"],
+                                  obj.get("label", "")))
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "label": self.label, "min": list(self.min),
@@ -180,11 +205,17 @@ class StartPose:
     name: str
     pose: tuple[float, float, float]
 
+    def __attrs_post_init__(self) -> None:
+        _normalise(self, StartPose._checked(f"start {self.name!r}", self.name, self.pose))
+
+    @staticmethod
+    def _checked(where: str, name: Any, pose: Any) -> dict[str, Any]:
+        return dict(name=_name(name, f"{where}.name"), pose=_floats(pose, 3, f"{where}.pose"))
+
     @classmethod
     def from_json(cls, obj: Any, where: str = "start") -> "StartPose":
         _check_keys(obj, where, {"name", "pose"}, set())
-        return cls(name=_name(obj["name"], f"{where}.name"),
-                   pose=_floats(obj["pose"], 3, f"{where}.pose"))
+        return cls(**cls._checked(where, obj["name"], obj["pose"]))
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "pose": list(self.pose)}
@@ -214,6 +245,13 @@ class WorldDescription:
     starts: tuple[StartPose, ...] = attrs.field(converter=tuple, default=())
 
     def __attrs_post_init__(self) -> None:
+        _name(self.name, "world.name")
+        object.__setattr__(self, "bounds", _floats(self.bounds, 4, f"world {self.name!r}.bounds"))
+        for key, kind in (("boxes", Box), ("regions", Region), ("starts", StartPose)):
+            for i, item in enumerate(getattr(self, key)):
+                if not isinstance(item, kind):
+                    raise WorldDescriptionError(f"world {self.name!r}: {key}[{i}] must be a "
+                                                f"{kind.__name__}, got {item!r}")
         x0, y0, x1, y1 = self.bounds
         if not (x0 < x1 and y0 < y1):
             raise WorldDescriptionError(f"world {self.name!r}: bounds {list(self.bounds)} "
@@ -322,6 +360,9 @@ class WorldDescription:
         path = Path(path)
         try:
             obj = json.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as exc:
+            raise WorldDescriptionError(f"{path} is not a UTF-8 text file (a JSON world "
+                                        f"description is): {exc}") from exc
         except json.JSONDecodeError as exc:
             raise WorldDescriptionError(f"{path} is not valid JSON: {exc}") from exc
         try:

@@ -132,6 +132,14 @@ def test_placed_object_is_seen_and_blocks_in_dart_then_removed():
     assert not w.bumped and w.pose[0] > 2.05
 
 
+def test_object_overlapping_the_robot_is_refused_in_dart():
+    w = DartWorld(room(6.0, 4.0), robot=KompaiLike(range_noise=0.0), seed=0)
+    w.reset(start=(2.0, 2.0, 0.0))
+    with pytest.raises(ValueError, match="object 'crate'.*overlaps"):
+        w.place_object(Box("crate", (2.2, 2.0), (0.4, 0.4, 0.5), kind="object"))
+    assert w.objects == () and w.world.getNumSkeletons() == 4 + 1  # walls and the robot
+
+
 def test_reset_puts_the_robot_at_rest():
     w = DartWorld(room(), seed=0)
     w.reset(start=(2.0, 2.0, 0.0))

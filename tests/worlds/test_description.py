@@ -6,8 +6,8 @@ import math
 import pytest
 
 from hpsl.robots import KheperaLike, KompaiLike
-from hpsl.worlds import (Box, FakeWorld, WorldDescription, WorldDescriptionError, apartment,
-                         corridor, room, wall)
+from hpsl.worlds import (Box, FakeWorld, Region, StartPose, WorldDescription,
+                         WorldDescriptionError, apartment, corridor, room, wall)
 
 
 def _good():
@@ -123,3 +123,35 @@ def test_room_is_closed():
     desc = room(3.0, 2.0)
     w = FakeWorld(desc, robot=KompaiLike(range_noise=0.0), start=(1.5, 1.0, 0.0))
     assert w.observe().max() <= math.hypot(1.5, 1.0) + 1e-9
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: Box("b", (1, 1), (1, -1, 1)), r"box 'b'\.size must hold positive"),
+    (lambda: Box("b", (1, 1), (0.0, 1, 1)), r"box 'b'\.size must hold positive"),
+    (lambda: Box("b", (math.nan, 1), (1, 1, 1)), r"box 'b'\.center must hold finite"),
+    (lambda: Box("b", (1, 1), (1, 1)), r"box 'b'\.size must be a list of 3"),
+    (lambda: Box("b", (1, 1), (1, 1, 1), kind="lava"), r"box 'b'\.kind must be one of"),
+    (lambda: Box("b", (1, 1), (1, 1, 1), z=-0.1), r"box 'b'\.z must be >= 0"),
+    (lambda: Box("", (1, 1), (1, 1, 1)), r"\.name must be a non-empty string"),
+    (lambda: Region("r", (3, 3), (1, 1)), r"region 'r': min .* must be below max"),
+    (lambda: Region("r", (0, 0), (1, 1), label=3), r"region 'r'\.label must be a string"),
+    (lambda: StartPose("s", (1, 1, math.nan)), r"start 's'\.pose must hold finite"),
+    (lambda: WorldDescription("w", (0, 0, 5, 5), boxes=["wall"]), r"boxes\[0\] must be a Box"),
+    (lambda: WorldDescription("w", (0, 0, math.nan, 5)), r"bounds must hold finite"),
+])
+def test_python_constructors_validate_like_json(make, match):
+    with pytest.raises(WorldDescriptionError, match=match):
+        make()
+
+
+def test_python_built_parts_equal_their_json_round_trip():
+    box = Box("b", (1, 2), (1, 1, 1), yaw=0, kind="furniture")  # ints become floats
+    assert box.center == (1.0, 2.0) and isinstance(box.yaw, float)
+    assert Box.from_json(box.to_json()) == box
+
+
+def test_non_utf8_world_file_names_the_file(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_bytes(b"\xff\xfe{}")
+    with pytest.raises(WorldDescriptionError, match=r"bad\.json is not a UTF-8 text file"):
+        WorldDescription.load(path)
