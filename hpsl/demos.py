@@ -4,14 +4,16 @@ On disk a set of demonstrations is one ``.npz`` written by :mod:`hpsl.psl._io` (
 ``"Demonstrations"``, version 1; no pickle, atomic write). Its JSON header holds, per
 demonstration ``i``: ``label``, ``rate`` (Hz), ``layout`` (the :class:`EventLayout`
 as JSON: names, units, n_action, eps) and whether it has step labels. The arrays are
-``events_<i>`` (T, D) float64 and, if present, ``step_labels_<i>`` (T,) unicode. Floats
-are stored as float64 arrays, so a round trip is bit-exact.
+``events_<i>`` (T, D) float64 and, if present, ``step_labels_<i>`` (T,) unicode (step
+labels hold no control characters); no other arrays. Floats are stored as float64
+arrays, so a round trip is bit-exact. Loading checks every array's dtype and shape.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import unicodedata
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
@@ -40,7 +42,15 @@ def _rate(value: Any) -> float:
 
 
 def _step_labels(value: Any) -> tuple[str, ...] | None:
-    return None if value is None else tuple(str(x) for x in value)
+    if value is None:
+        return None
+    labels = tuple(str(x) for x in value)
+    for i, label in enumerate(labels):
+        # Control characters have no place in a behavior name, and numpy's unicode
+        # arrays drop trailing NULs, so such a label would not survive a save.
+        if any(unicodedata.category(c) == "Cc" for c in label):
+            raise ValueError(f"step label {i} ({label!r}) holds a control character")
+    return labels
 
 
 @attrs.frozen(eq=False)
@@ -169,16 +179,43 @@ def load_demonstrations(path: str | os.PathLike) -> list[Demonstration]:
     """
     meta, arrays = load_arrays(path, KIND, (VERSION,))
     try:
-        entries = meta["demonstrations"]
-        if len(entries) != meta["count"]:
-            raise ValueError(f"header lists {len(entries)} demonstrations but count is "
-                             f"{meta['count']}")
+        if not isinstance(meta, dict) or not isinstance(meta.get("demonstrations"), list):
+            raise ValueError("the header has no list of demonstrations")
+        entries, count = meta["demonstrations"], meta.get("count")
+        if isinstance(count, bool) or not isinstance(count, int):
+            raise ValueError(f"count must be a whole number, got {count!r}")
+        if len(entries) != count:
+            raise ValueError(f"header lists {len(entries)} demonstrations but count is {count}")
+        expected = set()
         out = []
         for i, entry in enumerate(entries):
-            labels = arrays[f"step_labels_{i}"].tolist() if entry["step_labels"] else None
-            out.append(Demonstration(label=entry["label"], events=arrays[f"events_{i}"],
+            if not isinstance(entry, dict) or not isinstance(entry.get("step_labels"), bool):
+                raise ValueError(f"demonstration {i}: the header entry needs a true/false "
+                                 "'step_labels'")
+            events = _stored(arrays, f"events_{i}", "f", 2)
+            expected.add(f"events_{i}")
+            labels = None
+            if entry["step_labels"]:
+                labels = _stored(arrays, f"step_labels_{i}", "U", 1).tolist()
+                expected.add(f"step_labels_{i}")
+            out.append(Demonstration(label=entry["label"], events=events,
                                      layout=EventLayout.from_json(entry["layout"]),
                                      rate=entry["rate"], step_labels=labels))
+        stray = sorted(set(arrays) - expected)
+        if stray:
+            raise ValueError(f"arrays {stray} belong to no demonstration of the header")
     except (KeyError, TypeError, ValueError) as exc:
         raise FileFormatError(f"{path}: inconsistent demonstrations file: {exc}") from exc
     return out
+
+
+def _stored(arrays: dict[str, np.ndarray], name: str, kind: str, ndim: int) -> np.ndarray:
+    """The array ``name`` as saved: numpy dtype kind ``kind`` (float64 for events) and
+    ``ndim`` dimensions; anything else means the file was not written by this module."""
+    if name not in arrays:
+        raise KeyError(f"array {name!r} is missing")
+    arr = arrays[name]
+    if arr.dtype.kind != kind or (kind == "f" and arr.dtype != np.float64) or arr.ndim != ndim:
+        what = "float64" if kind == "f" else "unicode"
+        raise ValueError(f"array {name!r} must be {ndim}-D {what}, got {arr.ndim}-D {arr.dtype}")
+    return arr

@@ -96,3 +96,45 @@ def test_events_on_change_drops_repeats_and_small_moves():
     sparse = events_on_change(d)
     np.testing.assert_array_equal(sparse.events, ev[[0, 2, 4]])
     assert sparse.step_labels == ("a", "c", "e") and sparse.rate == 10.0
+
+
+_ENTRY = {"label": "x", "rate": 20.0, "layout": KompaiLike().layout.to_json(),
+          "step_labels": False}
+
+
+@pytest.mark.parametrize("meta, arrays, message", [
+    ({"count": 1, "demonstrations": [dict(_ENTRY, step_labels=True)]},
+     {"events_0": np.zeros((2, 22)), "step_labels_0": np.array([1, 2])},
+     r"'step_labels_0' must be 1-D unicode, got 1-D int64"),
+    ({"count": 1, "demonstrations": [dict(_ENTRY, step_labels=True)]},
+     {"events_0": np.zeros((2, 22)), "step_labels_0": np.array([["a", "b"]])},
+     r"'step_labels_0' must be 1-D unicode, got 2-D"),
+    ({"count": 1, "demonstrations": [_ENTRY]},
+     {"events_0": np.zeros((2, 22)) + 1j}, r"'events_0' must be 2-D float64, got 2-D complex"),
+    ({"count": 1, "demonstrations": [_ENTRY]},
+     {"events_0": np.zeros((2, 22), dtype=np.int8)}, r"'events_0' must be 2-D float64"),
+    ({"count": 1, "demonstrations": [_ENTRY]},
+     {"events_0": np.zeros((2, 22), dtype=np.float32)}, r"'events_0' must be 2-D float64"),
+    ({"count": 1, "demonstrations": [_ENTRY]},
+     {"events_0": np.zeros((2, 22, 1))}, r"'events_0' must be 2-D float64, got 3-D"),
+    ({"count": 1, "demonstrations": [dict(_ENTRY, step_labels="no")]},
+     {"events_0": np.zeros((2, 22))}, r"needs a true/false 'step_labels'"),
+    ({"count": 1, "demonstrations": [_ENTRY]},
+     {"events_0": np.zeros((2, 22)), "events_1": np.zeros((2, 22))},
+     r"\['events_1'\] belong to no demonstration"),
+    ({"count": "1", "demonstrations": [_ENTRY]},
+     {"events_0": np.zeros((2, 22))}, r"count must be a whole number, got '1'"),
+    ({"count": 1, "demonstrations": {"a": 1}}, {}, r"no list of demonstrations"),
+    ([1, 2], {}, r"no list of demonstrations"),
+])
+def test_foreign_arrays_and_headers_are_refused(tmp_path, meta, arrays, message):
+    path = save_arrays(tmp_path / "f.npz", "Demonstrations", 1, meta, arrays)
+    with pytest.raises(FileFormatError, match=message):
+        load_demonstrations(path)
+
+
+def test_step_labels_with_control_characters_are_refused():
+    # numpy's unicode arrays drop a trailing NUL: "a\x00" would load back as "a".
+    with pytest.raises(ValueError, match=r"step label 0 .* control character"):
+        Demonstration("x", np.zeros((2, 22)), KompaiLike().layout, 20.0,
+                      step_labels=["a\x00", "b"])

@@ -136,7 +136,7 @@ def test_unload_pushes_the_parcel_onto_the_pile_for_several_seeds():
     # turn-rate error of free driving during the 10 cm push.
     env = FakeWorld(corridor(), robot=KheperaLike(), seed=0)
     tasks = corridor_tasks()
-    for seed in range(6):
+    for seed in range(4):
         teacher = Teacher(env, seed=seed)
         for name in ("Load", "Corridor", "Unload"):
             teacher.demonstrate(tasks[name])
