@@ -23,6 +23,7 @@ import math
 import os
 import select
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterable, Protocol, Sequence, TextIO
@@ -326,10 +327,18 @@ def run(args: argparse.Namespace, keys: KeySource | None = None,
     """Run ``hpsl teleop``; return the exit status. ``keys`` overrides the keyboard."""
     try:
         env = build_environment(args.world, args.robot, args.sim, args.seed)
+        # Read --out and open the rerun target before driving, so a bad file or
+        # target is reported while nothing has been recorded yet.
+        earlier = _earlier_demonstrations(args.out)
     except (ValueError, KeyError, OSError) as exc:
         print(f"hpsl teleop: {exc}", file=sys.stderr)
         return 2
-    stream = _open_stream(args.rerun, env) if args.rerun else None
+    try:
+        stream = _open_stream(args.rerun, env) if args.rerun else None
+    except (RuntimeError, OSError, ImportError) as exc:
+        print(f"hpsl teleop: cannot stream to rerun target {args.rerun!r}: {exc}",
+              file=sys.stderr)
+        return 2
     scripted = keys is not None or args.keys is not None
     source = keys if keys is not None else ScriptedKeys(args.keys) if args.keys is not None \
         else None
@@ -350,11 +359,42 @@ def run(args: argparse.Namespace, keys: KeySource | None = None,
     finally:
         if stream is not None:
             stream.close()
-    demos = load_demonstrations(args.out) if args.out.exists() else []
-    save_demonstrations(args.out, demos + [demo])
+    try:
+        save_demonstrations(args.out, earlier + [demo])
+    except (OSError, ValueError) as exc:
+        rescue = _rescue(demo, args.out)
+        print(f"hpsl teleop: could not save to {args.out}: {exc}; the demonstration just "
+              f"recorded is in {rescue}" if rescue else
+              f"hpsl teleop: could not save to {args.out}: {exc}; the demonstration is lost",
+              file=sys.stderr)
+        return 1
     print(f"recorded {len(demo)} events ({demo.duration:.1f} s) as {demo.label!r}; "
-          f"{args.out} now holds {len(demos) + 1} demonstration(s)")
+          f"{args.out} now holds {len(earlier) + 1} demonstration(s)")
     return 0
+
+
+def _earlier_demonstrations(path: Path) -> list[Demonstration]:
+    """The demonstrations already in ``path`` (none if it does not exist yet)."""
+    if not path.exists():
+        return []
+    if not path.is_file():
+        raise ValueError(f"--out {path} is not a file")
+    try:
+        return load_demonstrations(path)
+    except ValueError as exc:  # FileFormatError: refuse to append to, or overwrite, it
+        raise ValueError(f"--out {path} cannot be appended to ({exc}); give another file "
+                         "or move this one away. Nothing was recorded.") from exc
+
+
+def _rescue(demo: Demonstration, path: Path) -> Path | None:
+    """Save ``demo`` alone next to ``path``, else in the temporary folder; the path or None."""
+    name = f"{path.stem}-unsaved-{time.strftime('%Y%m%d-%H%M%S')}.npz"
+    for folder in (path.parent, Path(tempfile.gettempdir())):
+        try:
+            return save_demonstrations(folder / name, [demo])
+        except OSError:
+            continue
+    return None
 
 
 def main(argv: Iterable[str] | None = None) -> int:

@@ -114,3 +114,48 @@ def test_terminal_keys_refuse_a_non_terminal(tmp_path):
     with open(tmp_path / "f", "w+") as f, pytest.raises(RuntimeError, match="needs a terminal"):
         with TerminalKeys(f):
             pass
+
+
+class _KeysThen(ScriptedKeys):
+    """Scripted keys that run ``action`` when the person has finished driving."""
+
+    def __init__(self, script, action):
+        super().__init__(script)
+        self._action = action
+
+    def keys(self, timeout):
+        pressed = super().keys(timeout)
+        if pressed == ["q"]:
+            self._action()
+        return pressed
+
+
+def test_unreadable_out_file_is_reported_before_driving(tmp_path, capsys):
+    bad = tmp_path / "demos.npz"
+    bad.write_text("garbage")
+    driven = []
+    keys = _KeysThen("www", lambda: driven.append(True))
+    assert run(_args(tmp_path, "--world", "room", "--sim", "fake"), keys=keys) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "cannot be appended to" in err and "Nothing was recorded" in err
+    assert driven == [] and bad.read_text() == "garbage"  # not driven, file left alone
+
+
+def test_unusable_rerun_target_is_reported_before_driving(tmp_path, capsys):
+    pytest.importorskip("rerun")
+    target = tmp_path / "no" / "such" / "dir" / "r.rrd"
+    args = _args(tmp_path, "--world", "room", "--sim", "fake", "--rerun", str(target),
+                 "--keys", "www")
+    assert run(args) == 2
+    assert "cannot stream to rerun target" in capsys.readouterr().err
+    assert not (tmp_path / "demos.npz").exists()
+
+
+def test_a_failed_save_keeps_the_recording_in_a_sibling_file(tmp_path, capsys):
+    out = tmp_path / "demos.npz"
+    keys = _KeysThen("ww...", lambda: out.mkdir())  # --out turns into a folder meanwhile
+    assert run(_args(tmp_path, "--world", "room", "--sim", "fake"), keys=keys) == 1
+    (rescued,) = tmp_path.glob("demos-unsaved-*.npz")
+    assert str(rescued) in capsys.readouterr().err
+    (demo,) = load_demonstrations(rescued)
+    assert len(demo) == 6 and demo.actions[1, 0] > 0
