@@ -7,7 +7,7 @@ from hpsl.cli import main
 
 
 def test_default_job_runs_and_reports(capsys):
-    assert main(["sine"]) == 0
+    assert main(["sine"]) == 0  # "hpsl" alone runs the apartment job (tests/test_jobs.py)
     out = capsys.readouterr().out
     assert "4000 symbols" in out
     psl_row = next(line for line in out.splitlines() if line.strip().startswith("PSL "))

@@ -3,7 +3,10 @@
 It reads only the laser part of the observed event (the dimensions whose layout
 name starts with ``laser_prefix``) and drives a differential-drive robot
 ``(v, omega)``: forward at ``cruise_speed`` scaled down as the free distance ahead
-shrinks towards ``stop_distance``, turning towards the side with more room. Its
+shrinks towards ``stop_distance``, turning towards the side with more room. "Ahead" is
+the corridor the robot's disc sweeps when it drives straight on (beams whose hit lies
+within ``robot_radius + side_margin`` of the heading line), so an obstacle beside the
+path does not stop it and one at the edge of the path does. Its
 commands carry trust 0: no learned knowledge stands behind them, the arbiter uses
 them only when nothing better is on offer.
 """
@@ -28,17 +31,20 @@ class FallbackParams:
 
     Attributes
     ----------
-    front_half_angle
-        Beams within this angle (rad) of straight ahead count as "in front".
+    stop_distance, slow_distance
+        Free distance ahead of the robot's rim (m) at which it stops / starts slowing.
+    robot_radius, side_margin
+        Half-width of the swept corridor is ``robot_radius + side_margin`` (m).
     fov
         Field of view assumed when the run gives no beam angles (beams evenly spread).
     """
 
     cruise_speed: float = 0.3
     max_turn: float = 1.0
-    stop_distance: float = 0.35
-    slow_distance: float = 1.0
-    front_half_angle: float = 0.5
+    stop_distance: float = 0.1
+    slow_distance: float = 0.8
+    robot_radius: float = 0.3
+    side_margin: float = 0.08
     fov: float = float(np.pi)
     laser_prefix: str = "laser"
 
@@ -47,6 +53,8 @@ class FallbackParams:
             raise ValueError("need 0 < stop_distance < slow_distance")
         if self.cruise_speed < 0 or self.max_turn <= 0:
             raise ValueError("cruise_speed must be >= 0 and max_turn > 0")
+        if self.robot_radius <= 0 or self.side_margin < 0:
+            raise ValueError("robot_radius must be > 0 and side_margin >= 0")
 
 
 class FallbackState(LayerState):
@@ -57,9 +65,14 @@ class FallbackState(LayerState):
         self.beams: np.ndarray | None = None
         self.angles: np.ndarray | None = None
         self.n_action = 2
+        self.turning = 0.0  # the side chosen while the path is blocked (+1 left, -1 right)
+
+    def _clear_running(self) -> None:
+        self.turning = 0.0
 
     def _snapshot(self) -> dict[str, Any]:
-        return {"beams": None if self.beams is None else self.beams.copy(),
+        return {"turning": self.turning,
+                "beams": None if self.beams is None else self.beams.copy(),
                 "angles": None if self.angles is None else self.angles.copy()}
 
 
@@ -115,14 +128,22 @@ class ReactiveFallback(LayerBase):
             raise ValueError(f"{self.name!r}: no event on {self.event_topic!r} at tick {tick}")
         p = self.params
         ranges = np.asarray(msg.event, dtype=float)[state.beams]
-        front = np.abs(state.angles) <= p.front_half_angle
-        ahead = float(ranges[front].min()) if front.any() else float(ranges.min())
+        along, across = ranges * np.cos(state.angles), ranges * np.sin(state.angles)
+        in_path = (along > 0) & (np.abs(across) <= p.robot_radius + p.side_margin)
+        # free distance from the rim to the nearest hit in the swept corridor
+        ahead = float(along[in_path].min()) - p.robot_radius if in_path.any() else float(ranges.max())
         left, right = ranges[state.angles > 0], ranges[state.angles < 0]
         room = (left.mean() if left.size else ahead) - (right.mean() if right.size else ahead)
         scale = np.clip((ahead - p.stop_distance) / (p.slow_distance - p.stop_distance), 0.0, 1.0)
         v = p.cruise_speed * scale
         # Turn harder the closer the obstacle ahead; towards the side with more room (left = +omega).
-        direction = 1.0 if room >= 0 else -1.0
+        # While the path stays blocked keep the side first chosen: re-choosing every tick
+        # makes the robot rock on the spot in a corner.
+        if scale >= 1.0:
+            state.turning = 0.0
+        elif state.turning == 0.0:
+            state.turning = 1.0 if room >= 0 else -1.0
+        direction = state.turning if state.turning else (1.0 if room >= 0 else -1.0)
         omega = direction * p.max_turn * (1.0 - scale) + p.max_turn * np.tanh(room) * scale * 0.5
         command = np.array([v, omega])
         return {self.command_topic.name: Command(tick=tick, source=self.name, command=command, trust=0.0)}

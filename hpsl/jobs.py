@@ -1,0 +1,218 @@
+"""The jobs behind the ``hpsl`` command: each prints a report and returns its figures.
+
+- :func:`apartment_job` (the default job): a scripted teacher demonstrates the four
+  Paper VII behaviors in the apartment; a two-layer stack learns them as contexts,
+  recognizes held-out demonstrations, and drives the robot from several starts,
+  writing rerun recordings.
+- :func:`sine_job`: Paper IV's Case 3 and a small fuzzy recognition example.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+Printer = Callable[[str], None]
+
+
+def _regions_visited(description: Any, poses: np.ndarray) -> list[str]:
+    """Named regions the path passes through, in order, without repeats in a row."""
+    seen: list[str] = []
+    for x, y, _ in poses:
+        r = description.region_at(float(x), float(y))
+        if r is not None and (not seen or seen[-1] != r):
+            seen.append(r)
+    return seen
+
+
+def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int = 900,
+                  starts: tuple[str, ...] = ("4", "6", "10", "7"), out: str | Path = "hpsl-out",
+                  seed: int = 0, preset: str = "controller", rerun: bool = True,
+                  echo: Printer = print) -> dict[str, Any]:
+    """Learn ToTV, Wake, ToKitchen and Serve from demonstrations, recognize and reproduce them.
+
+    Parameters
+    ----------
+    sim
+        ``"dart"`` (DART physics) or ``"fake"`` (the pure-numpy world).
+    demos_per_behavior
+        Teacher demonstrations per behavior (Paper VII: 10).
+    ticks
+        Control steps of each closed-loop run (20 Hz).
+    starts
+        Apartment areas the closed-loop runs start from.
+    out
+        Folder for the demonstrations file and the rerun recordings.
+    preset
+        ``"controller"`` (the SPEC's controller preset for the observation layer) or
+        ``"paper"`` (the papers' defaults: min conjunction, no floor).
+    rerun
+        Write one ``.rrd`` recording per closed-loop run.
+
+    Returns
+    -------
+    dict
+        ``recognition`` (behavior -> share of ticks the right context dominated),
+        ``recognition_error``, ``runs`` (one dict per start), ``library_size``.
+    """
+    from hpsl.demos import save_demonstrations
+    from hpsl.layers import BayesianContextLayer, ObservationLayer
+    from hpsl.layers.observation import ObservationParams
+    from hpsl.modules import default_modules
+    from hpsl.psl import recognition_error, template
+    from hpsl.stack import Replay, Stack
+    from hpsl.teacher import Teacher, apartment_behaviors
+    from hpsl.worlds import FakeWorld
+    from hpsl.worlds.builtin import apartment
+
+    if sim not in ("dart", "fake"):
+        raise ValueError(f"sim must be 'dart' or 'fake', got {sim!r}")
+    if preset not in ("controller", "paper"):
+        raise ValueError(f"preset must be 'controller' or 'paper', got {preset!r}")
+    if demos_per_behavior < 1 or ticks < 1:
+        raise ValueError("demos_per_behavior and ticks must be >= 1")
+    description = apartment()
+    for s in starts:
+        description.resolve_start(s)  # an unknown start is an error now, not after training
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def world(world_seed: int):
+        if sim == "dart":
+            from hpsl.worlds.dart import DartWorld
+            return DartWorld(description, seed=world_seed)
+        return FakeWorld(description, seed=world_seed)
+
+    behaviors = apartment_behaviors()
+    echo(f"hpsl apartment job: {len(behaviors)} behaviors x {demos_per_behavior} demonstrations "
+         f"({'DART' if sim == 'dart' else 'fake world'}), seed {seed}")
+
+    # 1. the teacher demonstrates
+    t0 = time.perf_counter()
+    teacher = Teacher(world(seed), seed=seed)
+    demos = []
+    for name, behavior in behaviors.items():
+        t1 = time.perf_counter()
+        batch = teacher.demonstrations(behavior, n=demos_per_behavior)
+        demos += batch
+        secs = sum(len(d.events) for d in batch) / batch[0].rate
+        echo(f"  demonstrated {name:9s}: {len(batch)} runs, {secs:6.1f} s of robot time "
+             f"({time.perf_counter() - t1:.1f} s)")
+    demo_path = save_demonstrations(out / "demonstrations.npz", demos)
+    echo(f"  saved {len(demos)} demonstrations to {demo_path} ({time.perf_counter() - t0:.1f} s)")
+
+    # 2. the stack learns them, one context per behavior
+    params = ObservationParams.controller() if preset == "controller" else ObservationParams()
+    stack = Stack([ObservationLayer(params), BayesianContextLayer()], default_modules())
+    t0 = time.perf_counter()
+    echo(f"training a 2-layer stack ({preset} preset) on {sum(len(d.events) for d in demos)} events ...")
+    stack.train(demos)
+    library = len(stack.state("observation").backend)
+    echo(f"  trained in {time.perf_counter() - t0:.1f} s; library {library} hypotheses")
+
+    # 3. recognition of held-out demonstrations (another teacher seed)
+    echo("recognizing held-out demonstrations (replayed, no control):")
+    judge = Teacher(world(seed + 1000), seed=seed + 1000)
+    recognition: dict[str, float] = {}
+    lam_all, truth_all = [], []
+    for name, behavior in behaviors.items():
+        d = judge.demonstrate(behavior)
+        res = stack.run(Replay(d.events, layout=d.layout, dt=1.0 / d.rate), len(d.events), seed=seed)
+        dominant = res.dominant("context")
+        recognition[name] = float(np.mean([c == name for c in dominant]))
+        contexts = res.contexts["context"]
+        lam_all.append(res.responsibility["context"])
+        truth_all.append(template([name] * len(dominant), contexts))
+        first = next((t for t in range(len(dominant)) if all(c == name for c in dominant[t:])), None)
+        settle = f"for good after {first} ticks" if first is not None else "not for good"
+        echo(f"  {name:9s}: right context on {recognition[name]:6.1%} of {len(dominant)} ticks, {settle}")
+    rec_err = recognition_error(np.vstack(lam_all), np.vstack(truth_all))
+    b = len(behaviors)
+    echo(f"  recognition error {rec_err:.3f} (uniform guess {2 * (b - 1) / b**2:.3f})")
+
+    # 4. closed loop: the stack drives the robot
+    echo(f"driving the robot from {len(starts)} starts, {ticks} ticks each (context recognized online):")
+    runs = []
+    for k, start in enumerate(starts):
+        sinks = []
+        rrd = None
+        if rerun:
+            from hpsl.viz import RerunSink
+            rrd = out / f"run-from-{start}.rrd"
+            sinks = [RerunSink(rrd)]
+        t1 = time.perf_counter()
+        res = stack.run(world(seed + 2000 + k), ticks=ticks, seed=seed, start=start, sinks=sinks)
+        visited = _regions_visited(description, res.poses)
+        dominant = Counter(res.dominant("context")).most_common(1)[0][0]
+        travelled = float(np.linalg.norm(np.diff(res.poses[:, :2], axis=0), axis=1).sum())
+        run = {"start": start, "visited": visited, "end": description.region_at(*res.poses[-1, :2]),
+               "bumps": res.bumps, "trust": float(res.trust.mean()),
+               "coverage": float(np.mean(res.trust > 0)), "dominant": dominant,
+               "travelled": travelled, "recording": str(rrd) if rrd else None}
+        runs.append(run)
+        label = {r.name: r.label for r in description.regions}
+        path = " -> ".join(f"{v} ({label[v]})" for v in visited) or "(no named area)"
+        echo(f"  from {start:>2}: {path}; {travelled:.1f} m, {res.bumps} bumps, coverage "
+             f"{run['coverage']:.0%}, mostly '{dominant}' ({time.perf_counter() - t1:.1f} s)")
+    if rerun:
+        echo(f"recordings: {out}/run-from-*.rrd  (open with: rerun {out}/run-from-{starts[0]}.rrd)")
+    return {"recognition": recognition, "recognition_error": rec_err, "runs": runs,
+            "library_size": library}
+
+
+def sine_job(*, duration: float = 200.0, noise: float = 0.05, sigma2: float = 0.5, seed: int = 0,
+             echo: Printer = print) -> dict[str, Any]:
+    """Paper IV's Case 3 (PSL vs first-order Markov), then fuzzy PSL recognizing three patterns."""
+    from hpsl.psl import DiscretePSL, FuzzyPSL, bayesian_responsibilities, recognition_error, template
+    from hpsl.psl.markov import MarkovPredictor
+    from hpsl.psl.sequences import quantized_sine
+
+    seq = quantized_sine(duration=duration)
+    n = len(seq)
+    echo(f"Case 3 (Paper IV): 0.1 Hz sine, {duration:g} s at 20 Hz, 20 levels -> {n} symbols")
+    echo("online predict-then-learn, one pass:")
+    rows = []
+    for name, learner in (("PSL", DiscretePSL()), ("Markov-1", MarkovPredictor())):
+        t0 = time.perf_counter()
+        trace = learner.learn(seq)
+        dt = time.perf_counter() - t0
+        last = trace.errors[-(len(trace) // 4):]
+        rows.append((name, int(trace.accumulated_errors[-1]), 1 - float(last.mean()), len(learner),
+                     (n - 1) / dt))
+    echo(f"  {'model':9s} {'errors':>7s} {'last-quarter acc':>17s} {'library':>8s} {'events/s':>10s}")
+    for name, errs, acc, size, rate in rows:
+        echo(f"  {name:9s} {errs:7d} {acc:17.3f} {size:8d} {rate:10.0f}")
+
+    echo("\nfuzzy PSL with three contexts, Bayesian recognition of a switching stream:")
+    patterns = {"rising": [0, 1, 2, 3], "falling": [3, 2, 1, 0], "zigzag": [0, 2, 1, 3]}
+    rng = np.random.default_rng(seed)
+
+    def stream(name: str, length: int) -> np.ndarray:
+        p = patterns[name]
+        clean = np.array([[p[i % 4]] for i in range(length)], dtype=float)
+        return clean + rng.normal(0.0, noise, size=clean.shape)
+
+    psl = FuzzyPSL(0.5, alpha_hat=0.8)
+    for name in patterns:
+        psl.learn(stream(name, 80), context=name)
+    segments = ["rising", "zigzag", "falling", "rising"]
+    events = np.vstack([stream(s, 60) for s in segments])
+    labels = [s for s in segments for _ in range(60)]
+    lam = bayesian_responsibilities(psl, events, sigma2=sigma2)
+    dominant = np.array(psl.contexts)[lam.argmax(axis=1)]
+    truth = template(labels, psl.contexts)
+    err = recognition_error(lam, truth)
+    echo(f"  library {len(psl)} hypotheses; contexts {', '.join(psl.contexts)}")
+    for i, s in enumerate(segments):
+        seg = dominant[i * 60:(i + 1) * 60]
+        hit = np.flatnonzero(seg == s)
+        when = f"recognized after {hit[0]} ticks" if hit.size else "not recognized"
+        echo(f"  segment {i + 1} ({s:7s}): {when}, right on {np.mean(seg == s):.0%} of ticks")
+    echo(f"  recognition error {err:.3f} (uniform guess: "
+         f"{recognition_error(np.ones_like(lam), truth):.3f})")
+    return {"errors": {r[0]: r[1] for r in rows}, "last_quarter": {r[0]: r[2] for r in rows},
+            "recognition_error": err}
