@@ -151,3 +151,26 @@ def test_behavior_objects_may_stand_where_the_robot_was_left():
     env.reset(start=(0.07, 1.11, 0.0))  # where Load's parcel waits
     demo = Teacher(env, seed=0).demonstrate(corridor_tasks()["Load"])
     assert demo.step_labels[0] == "load" and env.objects == ()
+
+
+@pytest.mark.parametrize("name, start, goal, heading", [
+    ("ToKitchen", "7", "2", math.pi / 2), ("Serve", "2", "2", math.pi / 2)])
+def test_to_kitchen_and_serve_reach_their_goal_in_dart(name, start, goal, heading):
+    pytest.importorskip("dartpy")
+    from hpsl.worlds.dart import DartWorld
+
+    env = DartWorld(apartment(), seed=0)
+    teacher = Teacher(env, seed=2)
+    teacher.demonstrate(apartment_behaviors()[name], start=start)
+    assert env.description.region(goal).contains(*env.pose[:2])
+    assert abs(math.remainder(env.pose[2] - heading, 2 * math.pi)) < 0.15
+    visited = _regions_visited(env.description, teacher.last_poses)
+    assert ("8" in visited) if name == "Serve" else (visited.index("6") < visited.index("5"))
+
+
+def test_to_tv_reaches_the_tv_from_every_start(flat):
+    behavior = apartment_behaviors()["ToTV"]
+    teacher = Teacher(flat, seed=8)
+    for start in behavior.starts:
+        teacher.demonstrate(behavior, start=start)
+        assert flat.description.region("1").contains(*flat.pose[:2]), start

@@ -21,21 +21,25 @@ import numpy as np
 from hpsl.errors import require
 from hpsl.robots.base import RangeRobot
 
-#: Servo force limit as a multiple of the robot's weight-free "mass x acceleration":
-#: high enough to reach any commanded speed within one 0.01 s physics step.
-_ACCELERATION = 30.0       # m/s^2
-_ANGULAR_ACCELERATION = 60.0  # rad/s^2
+#: The servo may change a velocity by this many times the robot's top speed (or turn
+#: rate) within one physics step: from full reverse to full ahead (2x), with a margin,
+#: so the body carries out every command in the control period it is given.
+_REVERSALS_PER_STEP = 2.5
 
 
 def _dart() -> Any:
     return require("dartpy", "dartpy", "simulating robots in DART")
 
 
-def build_robot_skeleton(robot: RangeRobot) -> Any:
+def build_robot_skeleton(robot: RangeRobot, time_step: float) -> Any:
     """A dartpy Skeleton named ``robot.name``: one cylinder body on a SERVO planar joint.
 
     The body's origin is the robot's centre on the floor; the cylinder stands on it.
+    The servo force limits let it reach any speed within its limits in one physics
+    step of ``time_step`` seconds.
     """
+    if not time_step > 0:
+        raise ValueError(f"time_step must be positive, got {time_step!r}")
     dart = _dart()
     skel = dart.dynamics.Skeleton(robot.name)
     joint, body = skel.createPlanarJointAndBodyNodePair()
@@ -57,8 +61,10 @@ def build_robot_skeleton(robot: RangeRobot) -> Any:
     body.setInertia(inertia)
     joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
     izz = robot.mass * robot.radius ** 2 / 2
-    for dof, limit in enumerate((robot.mass * _ACCELERATION, robot.mass * _ACCELERATION,
-                                 izz * _ANGULAR_ACCELERATION)):
+    acceleration = _REVERSALS_PER_STEP * robot.max_speed / time_step
+    angular_acceleration = _REVERSALS_PER_STEP * robot.max_turn / time_step
+    for dof, limit in enumerate((robot.mass * acceleration, robot.mass * acceleration,
+                                 izz * angular_acceleration)):
         joint.setForceUpperLimit(dof, limit)
         joint.setForceLowerLimit(dof, -limit)
     return skel

@@ -105,7 +105,7 @@ class DartWorld(SimulatedRobot):
         self.substeps = int(round(ratio))
         dart = _dart()
         self.world = build_world(description, time_step)
-        self.skeleton = robot_dart.build_robot_skeleton(self.robot)
+        self.skeleton = robot_dart.build_robot_skeleton(self.robot, time_step)
         self.world.addSkeleton(self.skeleton)
         self._body = self.skeleton.getBodyNode(0)
         # Rays use DART's own detector: Bullet's raycast reports hits on a face's plane

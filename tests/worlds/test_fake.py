@@ -136,7 +136,7 @@ def test_khepera_ir_levels_rise_as_it_nears_a_wall():
 def test_object_overlapping_the_robot_is_refused_and_nothing_changes():
     w = FakeWorld(room(6.0, 4.0), robot=KompaiLike(range_noise=0.0), seed=0)
     w.reset(start=(2.0, 2.0, 0.0))
-    with pytest.raises(ValueError, match=r"object 'crate'.*overlaps the Kompai"):
+    with pytest.raises(ValueError, match=r"object 'crate'.*overlaps the kompai robot"):
         w.place_object(Box("crate", (2.2, 2.0), (0.4, 0.4, 0.5), kind="object"))
     assert w.objects == ()
     w.place_object(Box("crate", (2.6, 2.0), (0.4, 0.4, 0.5), kind="object"))  # just clear

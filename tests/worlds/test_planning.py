@@ -35,9 +35,19 @@ def test_blocked_goal_raises_no_route():
 def test_apartment_areas_are_connected():
     desc = apartment()
     planner = GridPlanner(desc, radius=0.3)
+    boxes = BoxSet.of(desc.boxes)
     for a, b in [("7", "2"), ("3", "5"), ("4", "1"), ("2", "8")]:
-        route = planner.route(desc.resolve_start(a), desc.region(b).center)
-        assert desc.region(b).contains(*route[-1])
+        start, goal = desc.resolve_start(a)[:2], np.array(desc.region(b).center)
+        route = planner.route(start, goal)
+        path = np.vstack([start, route])
+        # The robot's disc, checked with the exact geometry (not the planner's grid),
+        # stays clear of every box along the whole route, sampled every 2 cm.
+        for p, q in zip(path[:-1], path[1:]):
+            for f in np.linspace(0.0, 1.0, max(2, int(np.linalg.norm(q - p) / 0.02) + 1)):
+                assert not disc_overlaps(boxes, p + f * (q - p), 0.3, 0.0, 1.0), (a, b, p, q)
+        length = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
+        assert np.linalg.norm(goal - start) <= length < 2.5 * np.linalg.norm(goal - start)
+        np.testing.assert_array_equal(route[-1], goal)
 
 
 def test_segment_free_sees_obstacles_between_points():
