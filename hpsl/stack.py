@@ -412,6 +412,7 @@ class Stack:
             raise ValueError(f"the source has {len(source)} events, fewer than ticks={ticks}")
         layout = getattr(source, "layout", None)
         info = RunInfo(layout=layout, dt=getattr(source, "dt", None), laser_angles=getattr(source, "laser_angles", None),
+                       world=getattr(source, "description", None),
                        wiring_dot=self.to_dot())
         self.reset(seed)
         for node in self.nodes:

@@ -48,12 +48,16 @@ class RunInfo:
         Beam angles (rad, robot frame) when the source has a laser.
     wiring_dot
         The stack's wiring graph in DOT, for sinks that show it.
+    world
+        The source's :class:`hpsl.worlds.WorldDescription` (walls, furniture, named
+        areas), for sinks that draw the map.
     """
 
     layout: Any = None
     dt: float | None = None
     laser_angles: np.ndarray | None = None
     wiring_dot: str | None = None
+    world: Any = None
 
 
 class LayerState:

@@ -166,6 +166,30 @@ class RerunSink:
         self._dt = float(info.dt) if info.dt else 1.0
         if info.wiring_dot:
             self.recording.log("stack/wiring", self._rr.TextDocument(info.wiring_dot), static=True)
+        if info.world is not None:
+            self._log_map(info.world)
+
+    def _log_map(self, world: Any) -> None:
+        """The world's boxes as outlines and its named areas as labelled rectangles (static)."""
+        rr = self._rr
+        colors = {"wall": (150, 150, 150), "furniture": (170, 120, 60), "object": (60, 140, 200)}
+        outlines, outline_colors = [], []
+        for box in getattr(world, "boxes", ()):
+            c, s = np.cos(box.yaw), np.sin(box.yaw)
+            hx, hy = box.size[0] / 2, box.size[1] / 2
+            local = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy)])
+            outlines.append(local @ np.array([[c, s], [-s, c]]) + np.asarray(box.center))
+            outline_colors.append(colors.get(box.kind, (150, 150, 150)))
+        if outlines:
+            self.recording.log("world/map/boxes", rr.LineStrips2D(outlines, colors=outline_colors),
+                               static=True)
+        regions = tuple(getattr(world, "regions", ()))
+        if regions:
+            mins = np.array([r.min for r in regions], dtype=float)
+            sizes = np.array([r.max for r in regions], dtype=float) - mins
+            labels = [f"{r.name} {r.label}".strip() for r in regions]
+            self.recording.log("world/map/areas", rr.Boxes2D(mins=mins, sizes=sizes, labels=labels,
+                                                             colors=(90, 170, 90)), static=True)
 
     def on_message(self, topic: Topic, message: Message) -> None:
         handler = self._handlers.get(type(message))
