@@ -43,6 +43,10 @@ def save_arrays(path: str | os.PathLike, kind: str, version: int, meta: dict[str
             np.savez(fh, **{_META: blob}, **{k: np.asarray(v) for k, v in arrays.items()})
             fh.flush()
             os.fsync(fh.fileno())
+        # mkstemp creates the file for its owner only; give it the mode a plain open() would
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -67,7 +71,10 @@ def load_arrays(path: str | os.PathLike, kind: str,
     if not path.is_file():
         raise FileNotFoundError(f"no such file: {path}")
     try:
-        with np.load(path, allow_pickle=False) as npz:
+        npz_or_array = np.load(path, allow_pickle=False)
+        if not isinstance(npz_or_array, np.lib.npyio.NpzFile):  # a bare .npy array
+            raise FileFormatError(f"{path} is not an hpsl file (a single numpy array, not an archive)")
+        with npz_or_array as npz:
             if _META not in npz.files:
                 raise FileFormatError(f"{path} is not an hpsl file (no hpsl header)")
             header = json.loads(npz[_META].tobytes().decode("utf-8"))

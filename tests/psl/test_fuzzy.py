@@ -401,3 +401,20 @@ def test_load_refuses_non_finite_or_impossible_statistics(tmp_path):
         save_arrays(path, "FuzzyPSL", 1, meta, bad)
         with pytest.raises(FileFormatError, match=message):
             FuzzyPSL.load(path)
+
+
+def test_saved_file_has_the_usual_mode_and_npy_is_refused(tmp_path):
+    import os
+    import stat
+
+    psl = two_context_library()
+    path = tmp_path / "lib.npz"
+    psl.save(path)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    npy = tmp_path / "array.npz"
+    with open(npy, "wb") as fh:
+        np.save(fh, np.arange(3))
+    with pytest.raises(FileFormatError, match="single numpy array"):
+        FuzzyPSL.load(npy)
