@@ -140,6 +140,27 @@ def test_object_overlapping_the_robot_is_refused_in_dart():
     assert w.objects == () and w.world.getNumSkeletons() == 4 + 1  # walls and the robot
 
 
+def test_dart_robot_carries_out_each_command_within_one_physics_step():
+    # The servo force limit used to allow only 0.3 m/s of change per 0.01 s step, so
+    # alternating full reverse / full ahead drifted backwards (x = 4.48 after 10 s).
+    from hpsl.robots import dart as robot_dart
+    robot = KompaiLike(range_noise=0.0)
+    w = DartWorld(room(10.0, 10.0), robot=robot, seed=0)
+    w.reset(start=(5.0, 5.0, 0.0))
+    robot_dart.command_unicycle(w.skeleton, robot.max_speed, 0.0)
+    w.world.step()
+    assert w.skeleton.getVelocity(0) == pytest.approx(robot.max_speed, abs=1e-6)
+    fake = FakeWorld(room(10.0, 10.0), robot=robot, seed=0)
+    for command in ([robot.max_speed, 0.0], [0.0, robot.max_turn]):
+        w.reset(start=(5.0, 5.0, 0.0))
+        fake.reset(start=(5.0, 5.0, 0.0))
+        for i in range(100):
+            u = command if i % 2 else [-c for c in command]
+            w.step(u)
+            fake.step(u)
+        np.testing.assert_allclose(w.pose, fake.pose, atol=1e-3)
+
+
 def test_reset_puts_the_robot_at_rest():
     w = DartWorld(room(), seed=0)
     w.reset(start=(2.0, 2.0, 0.0))
