@@ -21,7 +21,7 @@ _PLUGINS = {
 def _sine(args: argparse.Namespace) -> int:
     from hpsl.jobs import sine_job
 
-    sine_job(duration=args.duration, noise=args.noise, sigma2=args.sigma2, seed=args.seed)
+    sine_job(duration=args.duration, noise=args.noise, sigma2=args.sigma2, seed=args.seed, rrd=args.rrd)
     return 0
 
 
@@ -55,6 +55,8 @@ def _parser() -> argparse.ArgumentParser:
     sine.add_argument("--noise", type=float, default=0.05, help="noise on the fuzzy patterns")
     sine.add_argument("--sigma2", type=float, default=0.5, help="σ² of the responsibility update")
     sine.add_argument("--seed", type=int, default=0)
+    sine.add_argument("--rrd", default=None, help="write the accumulated-error and library-size "
+                      "curves (Paper IV figure 3) to this rerun file")
     sine.set_defaults(func=_sine)
     for name, (module, help_text) in _PLUGINS.items():
         mod = importlib.import_module(module)  # these modules import dartpy/rerun only when run

@@ -164,9 +164,28 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
             "library_size": library}
 
 
+def _plot_case3(path: Path, curves: dict[str, Any]) -> None:
+    """Accumulated errors and library size per step (Paper IV figure 3) as a rerun recording."""
+    from hpsl.errors import require
+
+    rr = require("rerun", "rerun-sdk", "writing the Case 3 curves")
+    rec = rr.RecordingStream("hpsl-sine", recording_id="hpsl-sine")
+    rec.save(str(path))
+    for name, trace in curves.items():
+        steps = rr.TimeColumn("tick", sequence=np.arange(len(trace)))
+        rec.send_columns(f"accumulated_errors/{name}", indexes=[steps],
+                         columns=rr.Scalars.columns(scalars=trace.accumulated_errors.astype(float)))
+        rec.send_columns(f"library_size/{name}", indexes=[steps],
+                         columns=rr.Scalars.columns(scalars=trace.library_size.astype(float)))
+    rec.flush()
+
+
 def sine_job(*, duration: float = 200.0, noise: float = 0.05, sigma2: float = 0.5, seed: int = 0,
-             echo: Printer = print) -> dict[str, Any]:
-    """Paper IV's Case 3 (PSL vs first-order Markov), then fuzzy PSL recognizing three patterns."""
+             rrd: str | Path | None = None, echo: Printer = print) -> dict[str, Any]:
+    """Paper IV's Case 3 (PSL vs first-order Markov), then fuzzy PSL recognizing three patterns.
+
+    With ``rrd`` the accumulated-error and library-size curves go to a rerun recording.
+    """
     from hpsl.psl import DiscretePSL, FuzzyPSL, bayesian_responsibilities, recognition_error, template
     from hpsl.psl.markov import MarkovPredictor
     from hpsl.psl.sequences import quantized_sine
@@ -175,10 +194,10 @@ def sine_job(*, duration: float = 200.0, noise: float = 0.05, sigma2: float = 0.
     n = len(seq)
     echo(f"Case 3 (Paper IV): 0.1 Hz sine, {duration:g} s at 20 Hz, 20 levels -> {n} symbols")
     echo("online predict-then-learn, one pass:")
-    rows = []
+    rows, curves = [], {}
     for name, learner in (("PSL", DiscretePSL()), ("Markov-1", MarkovPredictor())):
         t0 = time.perf_counter()
-        trace = learner.learn(seq)
+        trace = curves[name] = learner.learn(seq)
         dt = time.perf_counter() - t0
         last = trace.errors[-(len(trace) // 4):]
         rows.append((name, int(trace.accumulated_errors[-1]), 1 - float(last.mean()), len(learner),
@@ -186,6 +205,9 @@ def sine_job(*, duration: float = 200.0, noise: float = 0.05, sigma2: float = 0.
     echo(f"  {'model':9s} {'errors':>7s} {'last-quarter acc':>17s} {'library':>8s} {'events/s':>10s}")
     for name, errs, acc, size, rate in rows:
         echo(f"  {name:9s} {errs:7d} {acc:17.3f} {size:8d} {rate:10.0f}")
+    if rrd is not None:
+        _plot_case3(Path(rrd), curves)
+        echo(f"  curves written to {rrd} (open with: rerun {rrd})")
 
     echo("\nfuzzy PSL with three contexts, Bayesian recognition of a switching stream:")
     patterns = {"rising": [0, 1, 2, 3], "falling": [3, 2, 1, 0], "zigzag": [0, 2, 1, 3]}

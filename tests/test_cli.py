@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import numpy as np
+
 from hpsl.cli import main
 
 
@@ -30,3 +32,20 @@ def test_core_imports_and_runs_without_dartpy_and_rerun():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     assert "core ok" in res.stdout
+
+
+def test_sine_curves_go_to_a_rerun_file(tmp_path, capsys):
+    import pytest
+
+    pytest.importorskip("rerun")
+    from hpsl.viz.rrd import read_recording
+
+    path = tmp_path / "sine.rrd"
+    assert main(["sine", "--rrd", str(path)]) == 0
+    rec = read_recording(path)
+    ticks, errors = rec.scalars("accumulated_errors/PSL")
+    assert len(ticks) == 3999 and errors[-1] == 411  # the table's figure
+    _, markov = rec.scalars("accumulated_errors/Markov-1")
+    assert markov[-1] == 779
+    _, size = rec.scalars("library_size/PSL")
+    assert size[-1] == 411 and np.all(np.diff(size) >= 0)
