@@ -132,14 +132,12 @@ def test_teacher_drives_the_dart_world_to_the_goal():
 
 
 def test_unload_pushes_the_parcel_onto_the_pile_for_several_seeds():
-    # Seed 2 used to swing the parcel off the pile: "drive straight" had the full
-    # turn-rate error of free driving during the 10 cm push.
+    # Seeds 33 and 54 used to swing the parcel off the pile: "drive straight" had the
+    # full turn-rate error of free driving during the 10 cm push.
     env = FakeWorld(corridor(), robot=KheperaLike(), seed=0)
-    tasks = corridor_tasks()
-    for seed in range(4):
-        teacher = Teacher(env, seed=seed)
-        for name in ("Load", "Corridor", "Unload"):
-            teacher.demonstrate(tasks[name])
+    unload = corridor_tasks()["Unload"]
+    for seed in (0, 1, 2, 3, 33, 54):
+        Teacher(env, seed=seed).demonstrate(unload)
         (parcel,) = env.objects
         assert env.description.region("pile").contains(*parcel.center), (seed, parcel.center)
 
