@@ -363,10 +363,9 @@ def run(args: argparse.Namespace, keys: KeySource | None = None,
         save_demonstrations(args.out, earlier + [demo])
     except (OSError, ValueError) as exc:
         rescue = _rescue(demo, args.out)
-        print(f"hpsl teleop: could not save to {args.out}: {exc}; the demonstration just "
-              f"recorded is in {rescue}" if rescue else
-              f"hpsl teleop: could not save to {args.out}: {exc}; the demonstration is lost",
-              file=sys.stderr)
+        kept = f"the demonstration just recorded is in {rescue}" if rescue is not None \
+            else "the demonstration could not be saved anywhere"
+        print(f"hpsl teleop: could not save to {args.out}: {exc}; {kept}", file=sys.stderr)
         return 1
     print(f"recorded {len(demo)} events ({demo.duration:.1f} s) as {demo.label!r}; "
           f"{args.out} now holds {len(earlier) + 1} demonstration(s)")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -112,7 +112,7 @@ class SimulatedRobot:
         del self._objects[name]
         self._objects_changed()
 
-    def _under_robot(self, pose: np.ndarray, boxes: Any) -> list[str]:
+    def _under_robot(self, pose: np.ndarray, boxes: Iterable[Box]) -> list[str]:
         """Names of the ``boxes`` the robot's disc at ``pose`` overlaps."""
         boxes = tuple(boxes)
         args = (pose[:2], self.robot.radius, 0.0, self.robot.height)

@@ -5,8 +5,9 @@ built. Every box of a :class:`~hpsl.worlds.description.WorldDescription` becomes
 (welded) skeleton named ``box:<name>``; collisions use the Bullet detector, which stops a
 SERVO-driven robot at walls; sensor rays are cast with ``CollisionGroup.raycast`` on a
 group of DART's own collision detector (exact at box edges, unlike Bullet's raycast)
-holding only the static shapes and placed objects, so the robot never sees its own body. :func:`description_from_file` reads the boxes of a URDF, SDF or ``.skel``
-file into a description, so such worlds also run in the fake world.
+holding only the static shapes and placed objects, so the robot never sees its own
+body. :func:`description_from_file` reads the boxes of a URDF, SDF or ``.skel`` file
+into a description, so such worlds also run in the fake world.
 """
 
 from __future__ import annotations
