@@ -390,8 +390,14 @@ class Bus:
             except Exception as exc:  # a broken viewer must not end a robot run
                 self.disable_sink(sink, exc)
 
-    def disable_sink(self, sink: MessageSink, exc: BaseException) -> None:
-        """Stop showing messages to ``sink`` because of ``exc``; warn and log it."""
+    def disable_sink(self, sink: MessageSink, exc: BaseException, *, close: bool = True) -> None:
+        """Stop showing messages to ``sink`` because of ``exc``; warn and log it.
+
+        With ``close`` (the default) the sink's ``close()`` is tried once, so that a
+        sink that buffers (a file writer) keeps what it got before the failure; an
+        error from that ``close()`` is logged, never raised. ``close=False`` is for a
+        sink whose ``close()`` itself was what failed.
+        """
         if sink not in self._sinks:
             return
         self._sinks.remove(sink)
@@ -399,6 +405,13 @@ class Bus:
         text = f"sink {type(sink).__name__} failed ({type(exc).__name__}: {exc}) and was disabled"
         log.warning(text)
         warnings.warn(text, RuntimeWarning, stacklevel=3)
+        closer = getattr(sink, "close", None) if close else None
+        if closer is not None:
+            try:
+                closer()
+            except Exception as close_exc:  # best effort: the run goes on either way
+                log.warning("closing the disabled sink %s failed too (%s: %s)",
+                            type(sink).__name__, type(close_exc).__name__, close_exc)
 
     def read(self, topic: str, delayed: bool = False) -> Message | None:
         """The latest message on ``topic`` (``None`` before the first), or last tick's if ``delayed``."""
@@ -426,7 +439,7 @@ class Bus:
             try:
                 close()
             except Exception as exc:
-                self.disable_sink(sink, exc)
+                self.disable_sink(sink, exc, close=False)
 
 
 class MessageRecorder:

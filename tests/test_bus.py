@@ -176,3 +176,46 @@ def test_a_failing_sink_is_reported_and_disabled_the_others_go_on():
 def test_add_sink_checks_the_protocol():
     with pytest.raises(TypeError, match="not a sink"):
         Bus([A]).add_sink(object())
+
+
+class Buffering:
+    """A sink that keeps messages until close(), like a file writer; fails on its third message."""
+
+    def __init__(self):
+        self.buffered, self.written, self.closed = [], [], 0
+
+    def on_message(self, topic, message):
+        if message.tick == 2:
+            raise RuntimeError("handler bug")
+        self.buffered.append(message.value)
+
+    def close(self):
+        self.closed += 1
+        self.written, self.buffered = self.written + self.buffered, []
+
+
+def test_a_failing_sink_is_closed_so_it_keeps_what_it_got():
+    bus = Bus([A])
+    sink = Buffering()
+    bus.add_sink(sink)
+    with pytest.warns(RuntimeWarning, match="handler bug"):
+        for tick in range(4):
+            bus.publish("a", Number(tick=tick, source="n", value=float(tick)))
+    bus.close_sinks()  # the disabled sink is not closed a second time
+    assert sink.closed == 1
+    assert sink.written == [0.0, 1.0]
+
+
+def test_a_sink_whose_close_fails_is_not_closed_again():
+    class BadClose(Buffering):
+        def close(self):
+            self.closed += 1
+            raise OSError("disk full")
+
+    bus = Bus([A])
+    sink = BadClose()
+    bus.add_sink(sink)
+    bus.publish("a", Number(tick=0, source="n", value=0.0))
+    with pytest.warns(RuntimeWarning, match="disk full"):
+        bus.close_sinks()
+    assert sink.closed == 1 and bus.sinks == ()

@@ -6,7 +6,7 @@ import attrs
 import numpy as np
 import pytest
 
-from hpsl.bus import LayerError, MessageRecorder, Topic, WiringError, messages_equal
+from hpsl.bus import LayerError, MessageRecorder, Topic, WiringError, WiringTypeError, messages_equal
 from hpsl.layers import (BayesianContextLayer, ContextMatch, LayerBase, ObservationLayer, ObservationParams,
                          PSLContextLayer, Responsibility, RobotEvent)
 from hpsl.modules import default_modules
@@ -126,6 +126,47 @@ def test_periods_are_validated(demos):
 def test_a_bayesian_layer_cannot_sit_over_a_context_layer():
     with pytest.raises(TypeError, match="must sit directly over the observation layer"):
         Stack([ObservationLayer(), PSLContextLayer(), BayesianContextLayer(name="top")])
+
+
+@pytest.mark.parametrize("layers, text", [
+    # directly over the robot: the source's RobotEvent is no match
+    (lambda: [PSLContextLayer()], r"'psl-context' \(PSLContextLayer\) reads ContextMatch or Responsibility .* "
+                                  r"'robot/event' carries 'RobotEvent'"),
+    (lambda: [BayesianContextLayer()], r"'context' \(BayesianContextLayer\) reads ContextMatch .* 'RobotEvent'"),
+])
+def test_a_context_layer_over_anything_but_matches_or_responsibilities_is_refused(layers, text):
+    with pytest.raises(WiringTypeError, match=text):
+        Stack(layers())
+
+
+def test_a_context_layer_declares_the_class_it_reads():
+    stack = Stack([ObservationLayer(), BayesianContextLayer()])
+    (below,) = stack["context"].inputs
+    assert below.topic == Topic("observation/match", ContextMatch)
+    # a hand-wired layer over a topic of another class fails in build_wiring, not at tick 0
+    layer = PSLContextLayer()
+    layer.below = Topic("robot/event", RobotEvent)
+    with pytest.raises(WiringTypeError, match="carries 'RobotEvent'"):
+        layer.inputs
+
+
+def test_the_psl_context_layer_refuses_a_message_it_cannot_read(demos):
+    stack = Stack([ObservationLayer(), PSLContextLayer()]).train(demos)
+    layer, state = stack["psl-context"], stack.state("psl-context")
+    event = RobotEvent(tick=0, source="robot", event=np.zeros(3), time=0.0)
+    with pytest.raises(TypeError, match="got RobotEvent"):
+        layer.step(state, 0, {"observation/match": event})
+    # no message yet is not an error: the prior carries on
+    out = layer.step(state, 0, {"observation/match": None})
+    assert np.isclose(out["psl-context/responsibility"].lam.sum(), 1.0)
+
+
+@pytest.mark.parametrize("layer", [BayesianContextLayer(period=3), PSLContextLayer(period=2)])
+def test_a_context_layer_over_the_matches_must_run_every_tick(layer):
+    with pytest.raises(WiringError, match=r"must run every tick \(period=1\), got period="):
+        Stack([ObservationLayer(), layer])
+    # higher up a coarser period is fine
+    Stack([ObservationLayer(), BayesianContextLayer(), PSLContextLayer(period=6)])
 
 
 def test_duplicate_layer_names_are_refused():

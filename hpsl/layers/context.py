@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import attrs
 import numpy as np
 
-from hpsl.bus import Input, Topic, delayed
+from hpsl.bus import Input, Topic, WiringError, WiringTypeError, delayed
 from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, labels_in_order
 from hpsl.layers.messages import ContextMatch, Responsibility
 
@@ -146,23 +146,55 @@ class ContextLayerBase(LayerBase):
         return self.up_topic
 
     def connect(self, below: Topic | None, above: Topic | None) -> "ContextLayerBase":
-        """A copy wired to the layer ``below`` (its up topic) and ``above`` (its down topic)."""
+        """A copy wired to the layer ``below`` (its up topic) and ``above`` (its down topic).
+
+        Raises
+        ------
+        WiringTypeError
+            ``below`` carries neither :class:`ContextMatch` nor (for a layer that
+            accepts it) :class:`Responsibility`.
+        WiringError
+            The layer sits directly over a match topic with ``period > 1``.
+        """
         if below is None:
             raise ValueError(f"{self.name!r}: a context layer needs a layer below it")
-        if below.message_type is Responsibility and not self.accepts_responsibility:
-            raise TypeError(
-                f"{self.name!r} ({type(self).__name__}) reads per-context matches and must sit directly "
-                f"over the observation layer; put a PSLContextLayer over {below.name!r} instead"
-            )
+        self._expected_below(below)
         clone = self.renamed(self.name)
         clone.below, clone.above = below, above
         return clone
+
+    def _expected_below(self, below: Topic) -> type:
+        """The message class this layer reads from ``below``; refuses a topic it cannot read."""
+        kind = below.message_type
+        if kind is Responsibility and not self.accepts_responsibility:
+            raise WiringTypeError(
+                f"{self.name!r} ({type(self).__name__}) reads per-context matches and must sit directly "
+                f"over the observation layer; put a PSLContextLayer over {below.name!r} instead"
+            )
+        if kind is not ContextMatch and kind is not Responsibility:
+            wanted = "ContextMatch or Responsibility" if self.accepts_responsibility else "ContextMatch"
+            raise WiringTypeError(
+                f"{self.name!r} ({type(self).__name__}) reads {wanted} from the layer below, but "
+                f"{below.name!r} carries {getattr(kind, '__name__', kind)!r}; a context layer goes over "
+                f"the observation layer (or, for a PSLContextLayer, over another context layer)"
+            )
+        if kind is ContextMatch and self.period != 1:
+            # The Bayesian update needs every match: with period p the p - 1 matches in between
+            # would be dropped without a trace (they are latched, not queued).
+            raise WiringError(
+                f"{self.name!r} ({type(self).__name__}) sits directly over the match topic {below.name!r} "
+                f"and must run every tick (period=1), got period={self.period}; put a coarser "
+                f"PSLContextLayer above it instead"
+            )
+        return kind
 
     @property
     def inputs(self) -> tuple[Input, ...]:
         if self.below is None:
             raise ValueError(f"{self.name!r} is not connected to a layer below (use Stack or connect())")
-        ins = [Input(self.below)]
+        # Declared with the class this layer reads, not the publisher's topic object, so that
+        # build_wiring compares the two and a topic of another class is a WiringTypeError.
+        ins = [Input(Topic(self.below.name, self._expected_below(self.below)))]
         if self.above is not None:
             ins.append(delayed(self.above))
         return tuple(ins)

@@ -164,8 +164,11 @@ class PSLContextLayer(ContextLayerBase):
         elif isinstance(msg, Responsibility):
             below = _normalised(self._aligned(state, msg.contexts, msg.lam, f"the responsibility on {self.below.name!r}"))
             state.lam = _normalised(self._biased(state, self._with_top_down(state, below, inputs)))
-        else:
+        elif msg is None:  # nothing from below yet: the biased prior carries on
             state.lam = _normalised(self._biased(state, self._with_top_down(state, state.lam, inputs)))
+        else:
+            raise TypeError(f"{self.name!r} reads ContextMatch or Responsibility on {self.below.name!r}, "
+                            f"got {type(msg).__name__}")
         best = int(np.argmax(state.lam))
         if state.lam[best] >= self.params.dominance:
             dominant = state.contexts[best]
