@@ -15,7 +15,9 @@ simulated time). Entities:
     Commands, the arbiter's choice when it changes, the forward model's RMS miss.
 ``world/robot``, ``world/heading``, ``world/path``, ``world/scan``, ``world/bumps``
     With a robot: pose, heading arrow, the path so far, the laser scan (world
-    frame) and bumps, in a 2D view.
+    frame) and bumps, in a 2D view. ``world/path`` holds one strip per batch (the
+    poses new since the previous batch, joined to it by its last point); the
+    default blueprint shows all strips up to the time cursor.
 
 Scalars and points are buffered and sent with ``send_columns`` every
 ``flush_every`` ticks and at :meth:`close`; only the rare text events are logged
@@ -54,7 +56,12 @@ def default_blueprint() -> Any:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial2DView(name="World", origin="/world"),
+                # world/path arrives one piece per batch: show all pieces up to the cursor
+                rrb.Spatial2DView(name="World", origin="/world",
+                                  overrides={"world/path": [rrb.VisibleTimeRanges(
+                                      [rrb.VisibleTimeRange(timeline, start=rrb.TimeRangeBoundary.infinite(),
+                                                            end=rrb.TimeRangeBoundary.cursor_relative())
+                                       for timeline in ("tick", "sim_time")])]}),
                 rrb.TextLogView(name="Context changes", origin="/"),
                 row_shares=[3, 1],
             ),
@@ -152,7 +159,8 @@ class RerunSink:
         self._scalars: dict[str, _Series] = defaultdict(_Series)
         self._vectors: dict[tuple, _Rows] = {}
         self._points: dict[str, _Series] = defaultdict(_Series)
-        self._path_xy: list[np.ndarray] = []
+        self._path_xy: list[np.ndarray] = []  # poses not yet sent
+        self._path_tail: np.ndarray | None = None  # the last path point sent
         self._pose: np.ndarray | None = None
         self._last_text: dict[str, str] = {}
         self._last_flush = 0
@@ -360,8 +368,13 @@ class RerunSink:
             rr.send_columns(entity, indexes=self._indexes(series.ticks), columns=columns, recording=rec)
             series.ticks, series.values = [], []
         if self._path_xy:
-            # One growing strip: sent at each flush, so the viewer shows the path up to the latest batch.
+            # Only the new stretch of the path, starting at the last point already sent so that
+            # the pieces join: re-sending the whole path at every flush made a recording grow with
+            # the square of its length. The blueprint shows every piece up to the time cursor.
+            piece = self._path_xy if self._path_tail is None else [self._path_tail, *self._path_xy]
             last = max(self._times) if self._times else 0
             rec.set_time("tick", sequence=last)
             rec.set_time("sim_time", duration=self._time(last))
-            rec.log("world/path", rr.LineStrips2D([np.asarray(self._path_xy)]))
+            rec.log("world/path", rr.LineStrips2D([np.asarray(piece)]))
+            self._path_tail = self._path_xy[-1]
+            self._path_xy = []

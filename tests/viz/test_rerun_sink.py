@@ -73,8 +73,11 @@ def test_pose_path_and_scan_in_the_world_view(robot_run):
     # the scan is in the world frame: every point lies inside the 6 x 4 m room (walls at 0 and 6, 0 and 4)
     pts = np.vstack([p for _, p in scans])
     assert pts[:, 0].min() > -0.05 and pts[:, 0].max() < 6.05 and pts[:, 1].min() > -0.05 and pts[:, 1].max() < 4.05
-    last_tick, strips = rec.strips("world/path")[-1]
-    np.testing.assert_allclose(strips[0], result.poses[:, :2])
+    # one piece of path per batch (90 ticks flushed every 40), each joined to the one before
+    pieces = rec.strips("world/path")
+    assert [t for t, _ in pieces] == [40, 80, 89]
+    joined = np.vstack([pieces[0][1][0], *[strips[0][1:] for _, strips in pieces[1:]]])
+    np.testing.assert_allclose(joined, result.poses[:, :2])
     assert rec.document("stack/wiring") == stack.to_dot()
     assert rec.blueprints == 1
 
@@ -155,3 +158,37 @@ def test_messages_of_other_classes_are_logged_generically(tmp_path):
     np.testing.assert_allclose(charge, [0.9, 0.8, 0.75])
     np.testing.assert_allclose(rec.scalars("battery/state/cells")[1], [4, 4, 4])
     assert "/battery/state/charging" not in rec.entities  # booleans are not time series
+
+
+def test_the_path_is_sent_once_not_again_at_every_flush(tmp_path):
+    # a live viewer flushes often; re-sending the whole path each time grew the file quadratically
+    demo = record_demonstration(FakeWorld(room(), seed=1), wander, 60, "wander", seed=1, start=(1.5, 2.0, 0.0))
+    stack = Stack([ObservationLayer(), BayesianContextLayer()], default_modules()).train([demo])
+    path = tmp_path / "path.rrd"
+    ticks = 200
+    stack.run(FakeWorld(room(), seed=0), ticks, seed=0, start=(1.5, 2.0, 0.0),
+              sinks=[RerunSink(path, recording_id="path", flush_every=10)])
+    pieces = [strips[0] for _, strips in read_recording(path).strips("world/path")]
+    assert len(pieces) == 20
+    # every pose once, plus the joining point of each later piece
+    assert sum(len(p) for p in pieces) == ticks + len(pieces) - 1
+
+
+class _BrokenSink(RerunSink):
+    """A RerunSink whose handler breaks at one tick: the recording up to then must survive."""
+
+    def on_message(self, topic, message):
+        if message.tick == 150:
+            raise RuntimeError("handler bug")
+        super().on_message(topic, message)
+
+
+def test_a_failing_rerun_sink_keeps_what_it_recorded(tmp_path):
+    stack = Stack([ObservationLayer(ObservationParams(eps=0.5)), BayesianContextLayer()]).train(
+        rotation_demonstrations())
+    path = tmp_path / "fail.rrd"
+    with pytest.warns(RuntimeWarning, match="sink _BrokenSink failed .*handler bug.* disabled"):
+        result = stack.run(Replay(rotation_events(1, 200)), 200, sinks=[_BrokenSink(path, recording_id="f")])
+    ticks, trust = read_recording(path).scalars("prediction/trust")
+    np.testing.assert_array_equal(ticks, np.arange(150))  # buffered (flush_every 1000), then closed
+    np.testing.assert_allclose(trust, result.trust[:150])
