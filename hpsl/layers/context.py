@@ -207,8 +207,21 @@ class ContextLayerBase(LayerBase):
         return ContextState(seed)
 
     def train(self, state: ContextState, demonstrations: Sequence[Any]) -> None:
-        """Take the context names from the demonstrations' labels (first appearance order)."""
-        state.contexts = labels_in_order(demonstrations)
+        """Take the context names from the demonstrations' labels (first appearance order).
+
+        Raises
+        ------
+        ValueError
+            Over a match topic, ``params.floor`` is not below ``1/K`` for the ``K``
+            contexts learned (the Bayesian update could not keep every context at it).
+        """
+        contexts = labels_in_order(demonstrations)
+        floor = self.params.floor
+        if (self.below is None or self.below.message_type is ContextMatch) and contexts \
+                and not floor < 1.0 / len(contexts):
+            raise ValueError(f"{self.name!r}: floor must be below 1/K = {1.0 / len(contexts):g} for the "
+                             f"K={len(contexts)} contexts {contexts}, got floor={floor!r}")
+        state.contexts = contexts
         state.trained = True
         state.reset()
 

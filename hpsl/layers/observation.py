@@ -29,10 +29,32 @@ from hpsl.bus import Input, Topic, delayed
 from hpsl.layers.base import (Inputs, LayerBase, LayerState, Outputs, labels_in_order, learner_from_bytes,
                               learner_to_bytes)
 from hpsl.layers.messages import ContextMatch, EventPrediction, Responsibility, RobotEvent
+from hpsl.psl.fuzzy import CONJUNCTIONS, SELECTIONS, STRATEGIES
 
 __all__ = ["ObservationLayer", "ObservationParams", "ObservationState"]
 
 _LEARNERS = ("fuzzy", "discrete")
+
+
+def _share_in(name: str, low: float, high: float, *, low_open: bool = False, high_open: bool = False):
+    """A validator for a number in an interval (checked when the record is made, not at train time)."""
+    text = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+
+    def check(_inst: Any, _attr: Any, value: Any) -> None:
+        ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+        if ok:
+            v = float(value)
+            ok = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
+        if not ok:
+            raise ValueError(f"{name} must be a number in {text}, got {value!r}")
+    return check
+
+
+def _one_of(name: str, allowed: tuple[str, ...]):
+    def check(_inst: Any, _attr: Any, value: Any) -> None:
+        if value not in allowed:
+            raise ValueError(f"unknown {name} {value!r}; choose one of {allowed}")
+    return check
 
 
 def _eps_converter(value: Any) -> float | tuple[float, ...] | None:
@@ -64,12 +86,12 @@ class ObservationParams:
 
     learner: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(_LEARNERS))
     eps: float | tuple[float, ...] | None = attrs.field(default=None, converter=_eps_converter)
-    alpha_hat: float = 0.95
-    conjunction: str = "min"
-    match_floor: float = 0.0
-    saturation: float = 1.0
-    selection: str = "longest"
-    strategy: str = "paper7"
+    alpha_hat: float = attrs.field(default=0.95, validator=_share_in("alpha_hat", 0.0, 1.0, low_open=True))
+    conjunction: str = attrs.field(default="min", validator=_one_of("conjunction", CONJUNCTIONS))
+    match_floor: float = attrs.field(default=0.0, validator=_share_in("match_floor", 0.0, 1.0, high_open=True))
+    saturation: float = attrs.field(default=1.0, validator=_share_in("saturation", 0.0, 1.0, low_open=True))
+    selection: str = attrs.field(default="longest", validator=_one_of("selection", SELECTIONS))
+    strategy: str = attrs.field(default="paper7", validator=_one_of("strategy", STRATEGIES))
     history: int | None = attrs.field(default=None)
 
     @eps.validator

@@ -60,7 +60,12 @@ class PSLContextParams:
     top_down: float = attrs.field(default=0.1, validator=_unit("top_down"))
     bias: float = attrs.field(default=0.1, validator=_unit("bias"))
     dominance: float = attrs.field(default=0.6, validator=_unit("dominance"))
-    max_length: int | None = None
+    max_length: int | None = attrs.field(default=None)
+
+    @max_length.validator
+    def _check_max_length(self, _a: Any, value: Any) -> None:
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
+            raise ValueError(f"max_length must be a positive int or None, got {value!r}")
 
 
 def _compressed(labels: Sequence[str]) -> list[str]:

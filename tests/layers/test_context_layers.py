@@ -146,3 +146,19 @@ def test_third_layer_over_the_second_biases_it():
     # with the predictor above, layer 2 switches in 22 ticks instead of 40 alone (measured)
     dominant = result.dominant("context")
     assert next(t for t in range(100, 220) if set(dominant[t:]) == {"cw"}) - 100 == 22
+
+
+def test_bad_parameters_are_refused_before_running():
+    with pytest.raises(ValueError, match="max_length must be a positive int or None, got -1"):
+        PSLContextParams(max_length=-1)
+    with pytest.raises(ValueError, match="max_length"):
+        PSLContextParams(max_length=True)
+    assert PSLContextParams(max_length=3).max_length == 3
+    # floor >= 1/K is known once training has named the K contexts: refused there, not at tick 0
+    for top in (BayesianContextLayer(ContextParams(floor=0.6)), PSLContextLayer(PSLContextParams(floor=0.5))):
+        stack = Stack([ObservationLayer(ObservationParams(eps=0.5)), top])
+        with pytest.raises(ValueError, match=r"floor must be below 1/K = 0.5 for the K=2 contexts"):
+            stack.train(rotation_demonstrations())
+    # over another context layer the floor is not used, so it is not checked there
+    Stack([ObservationLayer(ObservationParams(eps=0.5)), BayesianContextLayer(),
+           PSLContextLayer(PSLContextParams(floor=0.5), period=5)]).train(rotation_demonstrations())

@@ -117,3 +117,21 @@ def test_contract_check_catches_a_state_that_does_not_save_what_it_learned():
     bad = Amnesic(ObservationParams(eps=0.3)).connect(Topic("robot/event", RobotEvent), None)
     with pytest.raises(ContractError, match="restored from learned"):
         check_contract(bad, feed(rotation_events(1, 10)), demonstrations=rotation_demonstrations(), ticks=10)
+
+
+@pytest.mark.parametrize("bad, text", [
+    (dict(conjunction="bogus"), "unknown conjunction 'bogus'"),
+    (dict(selection="first"), "unknown selection 'first'"),
+    (dict(strategy="paper9"), "unknown strategy 'paper9'"),
+    (dict(alpha_hat=7), r"alpha_hat must be a number in \(0, 1\], got 7"),
+    (dict(alpha_hat=0.0), "alpha_hat must be"),
+    (dict(saturation=1.5), "saturation must be"),
+    (dict(match_floor=1.0), r"match_floor must be a number in \[0, 1\)"),
+    (dict(alpha_hat="0.9"), "alpha_hat must be"),
+    # the fuzzy options are checked with the discrete learner too: a later swap must not fail at train time
+    (dict(learner="discrete", conjunction="bogus"), "unknown conjunction"),
+])
+def test_bad_parameters_are_refused_when_the_record_is_made(bad, text):
+    with pytest.raises(ValueError, match=text):
+        ObservationParams(eps=0.3, **bad)
+    assert ObservationParams.controller(eps=0.3).conjunction == "mean"  # the preset stays valid
