@@ -5,8 +5,10 @@ fails with :class:`ContractError` naming the broken rule:
 
 1. the description is well formed (a name, a positive int period, parameters as
    a frozen attrs record, inputs and outputs declared as topics, no duplicates);
-2. every ``step`` returns a mapping from *declared* output topics to messages of
-   the declared class, stamped with the tick and the node's name, and each
+2. every ``step`` reads only declared inputs and returns a mapping from
+   *declared* output topics to messages of the declared class, stamped with the
+   tick and the node's name, whose numbers are finite, whose ``trust`` (if any)
+   lies in [0, 1] and whose arrays keep their shape from tick to tick; each
    declared output is published at least once;
 3. the same seed gives the same state: two fresh states with one seed, trained
    and stepped alike, have equal snapshots and publish equal messages;
@@ -94,9 +96,54 @@ def _check_description(node: Any) -> tuple[list[Input], dict[str, Topic]]:
     return inputs, outputs
 
 
+class _DeclaredInputs(Mapping):
+    """The inputs given to ``step``: reading a topic the node did not declare is a contract breach.
+
+    A stack only ever hands a node its declared inputs, so such a read would fail there
+    as a bare ``KeyError`` at tick 0; here it names the node and the topic.
+    """
+
+    def __init__(self, node: Any, values: dict[str, Any]):
+        self._node, self._values = node, values
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._values:
+            _fail(self._node, f"step() read undeclared input {name!r} (declared: {sorted(self._values)})")
+        return self._values[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._values
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+
+def _check_payload(node: Any, topic: str, tick: int, message: Message, shapes: dict) -> None:
+    """Numbers in a message are finite, a ``trust`` lies in [0, 1], an array keeps its shape."""
+    for field in attrs.fields(type(message)):
+        if field.name in ("tick", "source"):
+            continue
+        value = getattr(message, field.name)
+        where = f"{topic!r} at tick {tick}: {field.name}"
+        if isinstance(value, np.ndarray) and value.dtype.kind in "fiub":
+            if not np.all(np.isfinite(value)):
+                _fail(node, f"{where} holds a non-finite value: {value!r}")
+            first = shapes.setdefault((topic, field.name), value.shape)
+            if value.shape != first:
+                _fail(node, f"{where} has shape {value.shape}, earlier {first}")
+        elif isinstance(value, (float, np.floating)) and not np.isfinite(value):
+            _fail(node, f"{where} is {value!r}, not finite")
+        if field.name == "trust" and value is not None and not (0.0 <= float(value) <= 1.0):
+            _fail(node, f"{where} = {value!r} lies outside [0, 1]")
+
+
 def _run(node: Any, state: Any, feed: Callable[[int], Mapping[str, Any]], inputs: list[Input],
          outputs: dict[str, Topic], ticks: int) -> list[tuple[int, dict[str, Message]]]:
     log = []
+    shapes: dict[tuple[str, str], tuple[int, ...]] = {}
     wanted = [i.topic.name for i in inputs]
     for tick in range(ticks):
         if tick % node.period:
@@ -105,7 +152,7 @@ def _run(node: Any, state: Any, feed: Callable[[int], Mapping[str, Any]], inputs
         extra = set(given) - set(wanted)
         if extra:
             raise ValueError(f"the feed gives topics the node does not read: {sorted(extra)}")
-        out = node.step(state, tick, {name: given.get(name) for name in wanted})
+        out = node.step(state, tick, _DeclaredInputs(node, {name: given.get(name) for name in wanted}))
         if not isinstance(out, Mapping):
             _fail(node, f"step() returned {type(out).__name__}, expected a mapping topic name -> message")
         for topic, message in out.items():
@@ -117,6 +164,7 @@ def _run(node: Any, state: Any, feed: Callable[[int], Mapping[str, Any]], inputs
             if message.tick != tick or message.source != node.name:
                 _fail(node, f"message on {topic!r} carries tick={message.tick}, source={message.source!r}; "
                             f"expected tick={tick}, source={node.name!r}")
+            _check_payload(node, topic, tick, message, shapes)
         log.append((tick, dict(out)))
     return log
 

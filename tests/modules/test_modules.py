@@ -10,7 +10,7 @@ from hpsl.modules import (ArbiterParams, FallbackParams, ForwardModule, InverseP
                           TrustArbiter)
 from hpsl.robots import EventLayout
 from hpsl.robots.kompai import KompaiLike
-from hpsl.testing import check_contract
+from hpsl.testing import ContractError, check_contract
 
 ROBOT = KompaiLike()
 INFO = RunInfo(layout=ROBOT.layout, dt=ROBOT.dt, laser_angles=ROBOT.laser_angles)
@@ -133,3 +133,36 @@ def test_arbiter_chooses_by_trust():
     assert strict.step(strict.new_state(), 0, command_feed(0))["arbiter/command"].chosen == "fallback"
     with pytest.raises(ValueError, match="no candidate published"):
         arb.step(state, 2, {"inverse/command": None, "fallback/command": None})
+
+
+class _Careless(PSLInverse):
+    """An inverse model broken in one of the ways the contract check must name."""
+
+    def __init__(self, how):
+        super().__init__()
+        self.how = how
+
+    def step(self, state, tick, inputs):
+        if self.how == "undeclared input":
+            inputs["robot/pose"]
+        out = super().step(state, tick, inputs)
+        msg = out[self.command_topic.name]
+        command, trust = np.array(msg.command), msg.trust
+        if self.how == "nan" and tick == 4:
+            command[0] = np.nan
+        elif self.how == "trust":
+            trust = 5.0
+        elif self.how == "length" and tick == 6:
+            command = np.zeros(3)
+        return {self.command_topic.name: Command(tick=tick, source=self.name, command=command, trust=trust)}
+
+
+@pytest.mark.parametrize("how, text", [
+    ("undeclared input", r"'inverse' \(_Careless\): step\(\) read undeclared input 'robot/pose'"),
+    ("nan", r"'inverse/command' at tick 4: command holds a non-finite value"),
+    ("trust", r"'inverse/command' at tick 0: trust = 5.0 lies outside \[0, 1\]"),
+    ("length", r"'inverse/command' at tick 6: command has shape \(3,\), earlier \(2,\)"),
+])
+def test_contract_check_names_bad_reads_and_bad_payloads(how, text):
+    with pytest.raises(ContractError, match=text):
+        check_contract(_Careless(how), prediction_feed, info=INFO, ticks=12)
