@@ -119,7 +119,8 @@ class ContextLayerBase(LayerBase):
     name
         Node name; the output topic is ``<name>/responsibility``.
     period
-        Ticks between runs; a multiple of the period of the layer below.
+        Ticks between runs; a multiple of the period of the layer below, and 1 directly
+        over the observation layer (every match is needed).
     below
         The topic of the layer below: a :class:`ContextMatch` topic (directly over
         the observation layer) or a :class:`Responsibility` topic (over another

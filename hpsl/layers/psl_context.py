@@ -15,8 +15,8 @@ evidence is that layer's ``λ``; the layer below reads the prediction ``c*`` fro
 the published message (``predicted_next``) and keeps it alive the same way. Both positions use the same topics as :class:`BayesianContextLayer`, so
 the two swap in one line.
 
-Directly over the observation layer, run it every tick (``period=1``): the Bayesian
-update needs every match. Coarser PSL context layers go above it.
+Directly over the observation layer it must run every tick (``period=1``, checked
+when wired): the Bayesian update needs every match. Coarser PSL context layers go above it.
 
 Training sequences: a demonstration whose ``step_labels`` switch between known
 contexts gives the run-length compressed sequence of them, and the order of the
