@@ -8,8 +8,9 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Input, Topic
-from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs
+from hpsl.layers.base import Inputs, LayerState, Outputs
 from hpsl.layers.messages import Command
+from hpsl.modules.base import CommandModule
 
 __all__ = ["ArbiterParams", "TrustArbiter"]
 
@@ -35,7 +36,7 @@ class ArbiterState(LayerState):
         return {"chosen": self.chosen}
 
 
-class TrustArbiter(LayerBase):
+class TrustArbiter(CommandModule):
     """Choose a command by trust.
 
     Parameters
@@ -60,14 +61,6 @@ class TrustArbiter(LayerBase):
     def inputs(self) -> tuple[Input, ...]:
         return tuple(Input(Topic(c, Command)) for c in self.candidates)
 
-    @property
-    def command_topic(self) -> Topic:
-        return Topic(f"{self.name}/command", Command)
-
-    @property
-    def outputs(self) -> tuple[Topic, ...]:
-        return (self.command_topic,)
-
     def new_state(self, seed: int | None = None) -> ArbiterState:
         return ArbiterState(seed)
 
@@ -77,5 +70,4 @@ class TrustArbiter(LayerBase):
             raise ValueError(f"{self.name!r}: no candidate published a command at tick {tick}")
         topic, winner = next(((c, m) for c, m in offers if m.trust > self.params.threshold), offers[-1])
         state.chosen = winner.source
-        return {self.command_topic.name: Command(tick=tick, source=self.name, command=np.array(winner.command),
-                                                 trust=winner.trust, chosen=winner.source)}
+        return self.command(tick, np.array(winner.command), winner.trust, chosen=winner.source)

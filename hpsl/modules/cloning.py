@@ -21,8 +21,9 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Input, Topic
-from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs
-from hpsl.layers.messages import Command, RobotEvent
+from hpsl.layers.base import Inputs, LayerState, Outputs
+from hpsl.layers.messages import RobotEvent
+from hpsl.modules.base import CommandModule
 
 __all__ = ["CloningParams", "NearestNeighbourInverse"]
 
@@ -78,7 +79,7 @@ class CloningState(LayerState):
         return {"n_action": self.n_action, "observations": self.observations.copy(), "actions": self.actions.copy()}
 
 
-class NearestNeighbourInverse(LayerBase):
+class NearestNeighbourInverse(CommandModule):
     """k-nearest-neighbour behavior cloning from observation to the next action."""
 
     default_name = "inverse"
@@ -93,14 +94,6 @@ class NearestNeighbourInverse(LayerBase):
     @property
     def inputs(self) -> tuple[Input, ...]:
         return (Input(Topic(self.event_topic, RobotEvent)),)
-
-    @property
-    def command_topic(self) -> Topic:
-        return Topic(f"{self.name}/command", Command)
-
-    @property
-    def outputs(self) -> tuple[Topic, ...]:
-        return (self.command_topic,)
 
     def new_state(self, seed: int | None = None) -> CloningState:
         return CloningState(seed)
@@ -141,4 +134,4 @@ class NearestNeighbourInverse(LayerBase):
         nearest = np.argpartition(dist, k - 1)[:k]
         command = state.actions[nearest].mean(axis=0)
         trust = max(0.0, 1.0 - float(dist[nearest].min()))
-        return {self.command_topic.name: Command(tick=tick, source=self.name, command=command, trust=trust)}
+        return self.command(tick, command, trust)

@@ -19,8 +19,9 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Input, Topic
-from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, RunInfo
-from hpsl.layers.messages import Command, RobotEvent
+from hpsl.layers.base import Inputs, LayerState, Outputs, RunInfo
+from hpsl.layers.messages import RobotEvent
+from hpsl.modules.base import CommandModule
 
 __all__ = ["FallbackParams", "FallbackState", "ReactiveFallback"]
 
@@ -76,7 +77,7 @@ class FallbackState(LayerState):
                 "angles": None if self.angles is None else self.angles.copy()}
 
 
-class ReactiveFallback(LayerBase):
+class ReactiveFallback(CommandModule):
     """Reactive obstacle avoidance on the laser part of the event."""
 
     default_name = "fallback"
@@ -91,14 +92,6 @@ class ReactiveFallback(LayerBase):
     @property
     def inputs(self) -> tuple[Input, ...]:
         return (Input(Topic(self.event_topic, RobotEvent)),)
-
-    @property
-    def command_topic(self) -> Topic:
-        return Topic(f"{self.name}/command", Command)
-
-    @property
-    def outputs(self) -> tuple[Topic, ...]:
-        return (self.command_topic,)
 
     def new_state(self, seed: int | None = None) -> FallbackState:
         return FallbackState(seed)
@@ -146,4 +139,4 @@ class ReactiveFallback(LayerBase):
         direction = state.turning if state.turning else (1.0 if room >= 0 else -1.0)
         omega = direction * p.max_turn * (1.0 - scale) + p.max_turn * np.tanh(room) * scale * 0.5
         command = np.array([v, omega])
-        return {self.command_topic.name: Command(tick=tick, source=self.name, command=command, trust=0.0)}
+        return self.command(tick, command, 0.0)

@@ -8,8 +8,9 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Input, Topic
-from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, RunInfo
-from hpsl.layers.messages import Command, EventPrediction
+from hpsl.layers.base import Inputs, LayerState, Outputs, RunInfo
+from hpsl.layers.messages import EventPrediction
+from hpsl.modules.base import CommandModule
 
 __all__ = ["InverseParams", "ModuleState", "PSLInverse", "action_size"]
 
@@ -57,7 +58,7 @@ def action_size(name: str, configured: int | None, info: RunInfo) -> int:
     return n
 
 
-class PSLInverse(LayerBase):
+class PSLInverse(CommandModule):
     """Inverse model from the observation layer's prediction (SPEC section 5).
 
     With no prediction the command is zero with trust 0, leaving the decision to
@@ -76,14 +77,6 @@ class PSLInverse(LayerBase):
     @property
     def inputs(self) -> tuple[Input, ...]:
         return (Input(Topic(self.prediction_topic, EventPrediction)),)
-
-    @property
-    def command_topic(self) -> Topic:
-        return Topic(f"{self.name}/command", Command)
-
-    @property
-    def outputs(self) -> tuple[Topic, ...]:
-        return (self.command_topic,)
 
     def new_state(self, seed: int | None = None) -> ModuleState:
         return ModuleState(seed)
@@ -106,4 +99,4 @@ class PSLInverse(LayerBase):
                 lim = np.broadcast_to(np.asarray(self.params.limits), (n,))
                 command = np.clip(command, -lim, lim)
         state.last = command
-        return {self.command_topic.name: Command(tick=tick, source=self.name, command=command, trust=trust)}
+        return self.command(tick, command, trust)
