@@ -30,7 +30,7 @@ def _apartment(args: argparse.Namespace) -> int:
 
     apartment_job(sim=args.sim, demos_per_behavior=args.demos, ticks=args.ticks,
                   starts=tuple(args.starts), out=args.out, seed=args.seed, preset=args.preset,
-                  rerun=not args.no_rerun)
+                  timing=args.timing, rerun=not args.no_rerun)
     return 0
 
 
@@ -46,6 +46,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="apartment areas to start the closed-loop runs from")
     apt.add_argument("--preset", choices=("controller", "paper"), default="controller",
                      help="observation layer settings (default: the controller preset)")
+    apt.add_argument("--timing", choices=("change", "fixed"), default="change",
+                     help="train on events where something changes (default) or on every 20 Hz event")
     apt.add_argument("--out", default="hpsl-out", help="folder for demonstrations and recordings")
     apt.add_argument("--no-rerun", action="store_true", help="do not write .rrd recordings")
     apt.add_argument("--seed", type=int, default=0)

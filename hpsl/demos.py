@@ -125,11 +125,15 @@ class Demonstration:
     __hash__ = None  # type: ignore[assignment]
 
 
-def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None) -> Demonstration:
+def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None, *,
+                     keep_last: bool = False) -> Demonstration:
     """Keep an event only when the action changes or the observation leaves the cone of
     the last kept event (SPEC section 6, event timing); the first event is always kept.
 
     ``eps`` are the half-widths per dimension (default the layout's suggested widths).
+    With ``keep_last`` the demonstration's last event is kept too, so that a behavior
+    that ends standing still still teaches "stopped => stopped" at its goal, while the
+    teacher's hesitations along the way shrink to one event each.
     The result keeps the nominal ``rate`` of the stream it was taken from.
     """
     widths = np.asarray(demo.layout.eps if eps is None else eps, dtype=float)
@@ -143,6 +147,8 @@ def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None) ->
         if not np.array_equal(ev[t, act], last[act]) or \
                 np.any(np.abs(ev[t, sen] - last[sen]) > widths[sen]):
             keep.append(t)
+    if keep_last and keep[-1] != len(ev) - 1:
+        keep.append(len(ev) - 1)
     labels = None if demo.step_labels is None else [demo.step_labels[t] for t in keep]
     return Demonstration(label=demo.label, events=ev[keep], layout=demo.layout, rate=demo.rate,
                          step_labels=labels)

@@ -31,8 +31,8 @@ def _regions_visited(description: Any, poses: np.ndarray) -> list[str]:
 
 def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int = 900,
                   starts: tuple[str, ...] = ("4", "6", "10", "7"), out: str | Path = "hpsl-out",
-                  seed: int = 0, preset: str = "controller", rerun: bool = True,
-                  echo: Printer = print) -> dict[str, Any]:
+                  seed: int = 0, preset: str = "controller", timing: str = "change",
+                  rerun: bool = True, echo: Printer = print) -> dict[str, Any]:
     """Learn ToTV, Wake, ToKitchen and Serve from demonstrations, recognize and reproduce them.
 
     Parameters
@@ -50,6 +50,12 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
     preset
         ``"controller"`` (the SPEC's controller preset for the observation layer) or
         ``"paper"`` (the papers' defaults: min conjunction, no floor).
+    timing
+        ``"change"``: train on the events where the action changes or the observation
+        leaves its cone (SPEC section 6), keeping each demonstration's final stop;
+        ``"fixed"``: train on every 20 Hz event. At a fixed rate a teacher's hesitation
+        is a run of identical events PSL cannot count, and the robot can get stuck
+        predicting its own standstill. The runs are at 20 Hz either way.
     rerun
         Write one ``.rrd`` recording per closed-loop run.
 
@@ -59,7 +65,7 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
         ``recognition`` (behavior -> share of ticks the right context dominated),
         ``recognition_error``, ``runs`` (one dict per start), ``library_size``.
     """
-    from hpsl.demos import save_demonstrations
+    from hpsl.demos import events_on_change, save_demonstrations
     from hpsl.layers import BayesianContextLayer, ObservationLayer
     from hpsl.layers.observation import ObservationParams
     from hpsl.modules import default_modules
@@ -73,6 +79,8 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
         raise ValueError(f"sim must be 'dart' or 'fake', got {sim!r}")
     if preset not in ("controller", "paper"):
         raise ValueError(f"preset must be 'controller' or 'paper', got {preset!r}")
+    if timing not in ("change", "fixed"):
+        raise ValueError(f"timing must be 'change' or 'fixed', got {timing!r}")
     if demos_per_behavior < 1 or ticks < 1:
         raise ValueError("demos_per_behavior and ticks must be >= 1")
     description = apartment()
@@ -109,8 +117,12 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
     params = ObservationParams.controller() if preset == "controller" else ObservationParams()
     stack = Stack([ObservationLayer(params), BayesianContextLayer()], default_modules())
     t0 = time.perf_counter()
-    echo(f"training a 2-layer stack ({preset} preset) on {sum(len(d.events) for d in demos)} events ...")
-    stack.train(demos)
+    training = [events_on_change(d, keep_last=True) for d in demos] if timing == "change" else demos
+    kept = sum(len(d.events) for d in training)
+    total = sum(len(d.events) for d in demos)
+    which = f"{kept} of {total} events (where something changes)" if timing == "change" else f"{total} events"
+    echo(f"training a 2-layer stack ({preset} preset) on {which} ...")
+    stack.train(training)
     library = len(stack.state("observation").backend)
     echo(f"  trained in {time.perf_counter() - t0:.1f} s; library {library} hypotheses")
 

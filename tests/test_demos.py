@@ -96,6 +96,11 @@ def test_events_on_change_drops_repeats_and_small_moves():
     sparse = events_on_change(d)
     np.testing.assert_array_equal(sparse.events, ev[[0, 2, 4]])
     assert sparse.step_labels == ("a", "c", "e") and sparse.rate == 10.0
+    # keep_last: the final standstill stays two events long, so "stopped => stopped" is learned
+    ending = events_on_change(d, keep_last=True)
+    np.testing.assert_array_equal(ending.events, ev[[0, 2, 4, 5]])
+    assert ending.step_labels == ("a", "c", "e", "f")
+    assert events_on_change(Demonstration("y", ev[:5], layout, 10.0), keep_last=True).events.shape[0] == 3
 
 
 _ENTRY = {"label": "x", "rate": 20.0, "layout": KompaiLike().layout.to_json(),
