@@ -12,6 +12,8 @@ import argparse
 import importlib
 import sys
 
+from hpsl.errors import HpslError
+
 # subcommand -> module with configure_parser(parser) and run(args) -> int
 _PLUGINS = {
     "teleop": ("hpsl.teleop", "drive a robot from the keyboard and record a demonstration"),
@@ -73,7 +75,13 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
         argv.insert(0, "apartment")  # the default job, with its own options
     args = _parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except (HpslError, ValueError, KeyError, FileNotFoundError) as exc:
+        # bad input (an unknown start, a corrupt file, ...): say what is wrong, no traceback
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"hpsl: error: {message}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

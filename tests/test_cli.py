@@ -49,3 +49,12 @@ def test_sine_curves_go_to_a_rerun_file(tmp_path, capsys):
     assert markov[-1] == 779
     _, size = rec.scalars("library_size/PSL")
     assert size[-1] == 411 and np.all(np.diff(size) >= 0)
+
+
+def test_bad_input_is_one_clear_line_not_a_traceback(capsys, tmp_path):
+    assert main(["apartment", "--starts", "nowhere", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hpsl: error: world 'apartment' has no start or region 'nowhere'")
+    assert "Traceback" not in err
+    assert main(["--demos", "0", "--out", str(tmp_path)]) == 2
+    assert "demos_per_behavior and ticks must be >= 1" in capsys.readouterr().err
