@@ -36,6 +36,13 @@ def _apartment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _recognize(args: argparse.Namespace) -> int:
+    from hpsl.jobs import corridor_recognition_job
+
+    corridor_recognition_job(demos_per_skill=args.demos, tests=args.tests, nu=args.nu, seed=args.seed)
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="hpsl", description="hierarchical Predictive Sequence Learning")
     sub = ap.add_subparsers(dest="command")
@@ -54,6 +61,13 @@ def _parser() -> argparse.ArgumentParser:
     apt.add_argument("--no-rerun", action="store_true", help="do not write .rrd recordings")
     apt.add_argument("--seed", type=int, default=0)
     apt.set_defaults(func=_apartment)
+    rec = sub.add_parser("recognize", help="Paper V: recognize load-transport-unload's skills "
+                         "with PSLE and PSLH (Khepera-like robot, corridor)")
+    rec.add_argument("--demos", type=int, default=10, help="demonstrations per skill (default 10)")
+    rec.add_argument("--tests", type=int, default=10, help="whole-task runs to recognize (default 10)")
+    rec.add_argument("--nu", type=int, default=10, help="window of the comparison in symbols (default 10)")
+    rec.add_argument("--seed", type=int, default=0)
+    rec.set_defaults(func=_recognize)
     sine = sub.add_parser("sine", help="Paper IV's Case 3 sine and a small recognition example")
     sine.add_argument("--duration", type=float, default=200.0, help="seconds of sine (default 200)")
     sine.add_argument("--noise", type=float, default=0.05, help="noise on the fuzzy patterns")

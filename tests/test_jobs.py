@@ -30,3 +30,15 @@ def test_apartment_job_quick(tmp_path):
 def test_apartment_job_rejects_unknown_start(tmp_path):
     with pytest.raises(Exception, match="nowhere"):
         apartment_job(sim="fake", demos_per_behavior=1, ticks=10, starts=("nowhere",), out=tmp_path)
+
+
+def test_corridor_recognition_job_quick():
+    from hpsl.jobs import corridor_recognition_job
+
+    lines = []
+    result = corridor_recognition_job(demos_per_skill=2, tests=1, seed=0, echo=lines.append)
+    assert "Paper V" in lines[0]
+    # a uniform guess over three skills scores 0.444; PSLH below PSLE as in Paper V
+    # (measured with 10 + 10 runs: PSLE 0.317, PSLH 0.233)
+    assert result["errors"]["PSLH"] < result["errors"]["PSLE"] < 0.444
+    assert len(result["per_run"]["PSLE"]) == 1
