@@ -68,11 +68,9 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
         ``recognition_error``, ``runs`` (one dict per start), ``library_size``.
     """
     from hpsl.demos import events_on_change, save_demonstrations
-    from hpsl.layers import BayesianContextLayer, ObservationLayer
-    from hpsl.layers.observation import ObservationParams
-    from hpsl.modules import default_modules
+    from hpsl.experiments import apartment_stack
     from hpsl.psl import recognition_error, template
-    from hpsl.stack import Replay, Stack
+    from hpsl.stack import Replay
     from hpsl.teacher import Teacher, apartment_behaviors
     from hpsl.worlds import FakeWorld
     from hpsl.worlds.builtin import apartment
@@ -115,16 +113,15 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
     demo_path = save_demonstrations(out / "demonstrations.npz", demos)
     echo(f"  saved {len(demos)} demonstrations to {demo_path} ({time.perf_counter() - t0:.1f} s)")
 
-    # 2. the stack learns them, one context per behavior
-    params = ObservationParams.controller() if preset == "controller" else ObservationParams()
-    stack = Stack([ObservationLayer(params), BayesianContextLayer()], default_modules())
+    # 2. the stack learns them, one context per behavior (the timing lives in the stack)
+    stack = apartment_stack(preset, timing=timing)
     t0 = time.perf_counter()
-    training = [events_on_change(d, keep_last=True) for d in demos] if timing == "change" else demos
-    kept = sum(len(d.events) for d in training)
+    kept = sum(len(events_on_change(d, keep_last=True).events) for d in demos) if timing == "change" \
+        else sum(len(d.events) for d in demos)
     total = sum(len(d.events) for d in demos)
     which = f"{kept} of {total} events (where something changes)" if timing == "change" else f"{total} events"
     echo(f"training a 2-layer stack ({preset} preset) on {which} ...")
-    stack.train(training)
+    stack.train(demos)
     library = len(stack.state("observation").backend)
     echo(f"  trained in {time.perf_counter() - t0:.1f} s; library {library} hypotheses")
 

@@ -34,6 +34,7 @@ from hpsl.psl.fuzzy import CONJUNCTIONS, SELECTIONS, STRATEGIES
 __all__ = ["ObservationLayer", "ObservationParams", "ObservationState"]
 
 _LEARNERS = ("fuzzy", "discrete")
+TIMINGS = ("fixed", "change")
 
 
 def _share_in(name: str, low: float, high: float, *, low_open: bool = False, high_open: bool = False):
@@ -82,6 +83,13 @@ class ObservationParams:
         Passed to :class:`hpsl.psl.FuzzyPSL` (see SPEC section 3).
     history
         Events kept for matching; ``None`` keeps as many as the longest hypothesis needs.
+    timing
+        Which events of a demonstration are learned (SPEC section 6, event timing):
+        ``"fixed"`` (default) every event as recorded; ``"change"`` only the events where
+        the action changes or the observation leaves the last kept event's cone, plus
+        the demonstration's final stop (:func:`hpsl.demos.events_on_change` with
+        ``keep_last=True``). The stack still runs at the recorded rate either way; the
+        demonstrations need a ``layout`` for ``"change"``.
     """
 
     learner: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(_LEARNERS))
@@ -93,6 +101,7 @@ class ObservationParams:
     selection: str = attrs.field(default="longest", validator=_one_of("selection", SELECTIONS))
     strategy: str = attrs.field(default="paper7", validator=_one_of("strategy", STRATEGIES))
     history: int | None = attrs.field(default=None)
+    timing: str = attrs.field(default="fixed", validator=_one_of("timing", TIMINGS))
 
     @eps.validator
     def _check_eps(self, _a: Any, value: Any) -> None:
@@ -119,6 +128,16 @@ def _events_of(demo: Any, i: int) -> np.ndarray:
     if events.ndim != 2 or len(events) == 0:
         raise ValueError(f"demonstration #{i} ({getattr(demo, 'label', '?')!r}) needs .events as a non-empty (T, D) array")
     return events
+
+
+def _on_change(demo: Any, i: int) -> Any:
+    """The demonstration's events where something changes (``timing="change"``)."""
+    from hpsl.demos import events_on_change
+
+    if getattr(demo, "layout", None) is None:
+        raise ValueError(f"demonstration #{i} ({getattr(demo, 'label', '?')!r}) has no layout; "
+                         "timing='change' needs one to tell actions from observations")
+    return events_on_change(demo, keep_last=True)
 
 
 def _resolve_eps(params: ObservationParams, demonstrations: Sequence[Any]) -> np.ndarray | float:
@@ -376,6 +395,8 @@ class ObservationLayer(LayerBase):
         labels_in_order(demonstrations)
         if not demonstrations:
             raise ValueError(f"{self.name!r}: train needs at least one demonstration")
+        if self.params.timing == "change":
+            demonstrations = [_on_change(d, i) for i, d in enumerate(demonstrations)]
         state.backend.train(demonstrations)
         state.trained = True
         state.reset()
