@@ -58,3 +58,70 @@ def quantized_sine(duration: float = 200.0, rate: float = 20.0, frequency: float
     # "sampling variations" too, so they are kept rather than rounded away.
     level = np.floor((x + amplitude) / resolution).astype(np.int64)
     return np.clip(level, 0, levels - 1).tolist()
+
+
+def noisy_cycles(n: int = 20_000, cycles: tuple = ((0, 1, 2, 3), (0, 2, 1, 3)),
+                 switch: float = 0.1, seed: int = 0) -> list[int]:
+    """A noisy two-cycle automaton: whole cycles of symbols, the next one drawn at random.
+
+    The stream is a concatenation of cycles; after each cycle the next is
+    ``cycles[1]`` with probability ``switch`` and ``cycles[0]`` otherwise (the
+    first is ``cycles[0]``), cut to ``n`` symbols. Both cycles begin with the same
+    symbol and differ in their second, so a predictor that knows the automaton and
+    the whole past knows the position exactly except at the branch: the best
+    possible online accuracy is :func:`noisy_cycles_optimum` (97.5 % for the
+    defaults). The defaults also reuse symbols across the cycles, so a first-order
+    Markov chain cannot tell where it is: it reaches ``1 - 3·switch / 4`` = 92.5 %
+    (its best guess is wrong after 0, 1 and 2 whenever the second cycle runs).
+
+    Parameters
+    ----------
+    n
+        Number of symbols (>= 2).
+    cycles
+        Two sequences of ints of length >= 2 with equal first and different second
+        symbols.
+    switch
+        Probability in ``[0, 1]`` that the next cycle is the second.
+    seed
+        Seed of the NumPy generator that draws the cycles (same seed, same stream).
+    """
+    _check_cycles(cycles, switch)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ValueError(f"n must be an int >= 2, got {n!r}")
+    rng = np.random.default_rng(seed)
+    mean = (1 - switch) * len(cycles[0]) + switch * len(cycles[1])
+    draws = rng.random(int(n / mean * 1.2) + 16) < switch
+    out: list[int] = list(cycles[0])
+    k = 0
+    while len(out) < n:
+        if k == len(draws):
+            draws = rng.random(len(draws)) < switch
+            k = 0
+        out.extend(cycles[1] if draws[k] else cycles[0])
+        k += 1
+    return [int(s) for s in out[:n]]
+
+
+def noisy_cycles_optimum(cycles: tuple = ((0, 1, 2, 3), (0, 2, 1, 3)),
+                         switch: float = 0.1) -> float:
+    """The best long-run online accuracy on :func:`noisy_cycles`.
+
+    Every step is predictable from the past except the one after each cycle's
+    first symbol, where the best guess (the likelier cycle) is right with
+    probability ``max(switch, 1 - switch)``. One such branch falls in every cycle,
+    whose mean length is ``(1 - switch)·|c_0| + switch·|c_1|``.
+    """
+    _check_cycles(cycles, switch)
+    mean = (1 - switch) * len(cycles[0]) + switch * len(cycles[1])
+    return 1.0 - min(switch, 1.0 - switch) / mean
+
+
+def _check_cycles(cycles, switch) -> None:
+    if len(cycles) != 2 or any(len(c) < 2 for c in cycles):
+        raise ValueError("cycles must be two sequences of at least two symbols each")
+    if cycles[0][0] != cycles[1][0] or cycles[0][1] == cycles[1][1]:
+        raise ValueError("the two cycles must share their first symbol and differ in their "
+                         f"second, got {cycles[0][:2]} and {cycles[1][:2]}")
+    if not (isinstance(switch, (int, float)) and 0.0 <= switch <= 1.0):
+        raise ValueError(f"switch must be a probability in [0, 1], got {switch!r}")
