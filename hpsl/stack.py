@@ -142,9 +142,11 @@ class RunResult:
     bumps: int
 
     def dominant(self, layer: str) -> list[str]:
-        """The dominant context of ``layer`` at each tick."""
+        """The dominant context of ``layer`` at each tick (``"undecided"`` where the top two tie)."""
+        from hpsl.layers.messages import dominant_context
+
         names = self.contexts[layer]
-        return [names[i] for i in np.argmax(self.responsibility[layer], axis=1)]
+        return [dominant_context(names, lam) for lam in self.responsibility[layer]]
 
 
 _STACK_KIND = "Stack"

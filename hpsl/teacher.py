@@ -475,18 +475,20 @@ def apartment_behaviors() -> dict[str, Behavior]:
     ToTV from areas 2, 4, 5 and 6 to the TV (1); Wake from the bed (3) out to the
     corridor (5); ToKitchen from the hallway room (7), left into the corridor, right
     towards the kitchen, turning around to stop in 2; Serve from 2 clockwise around the
-    table, slowly past each chair, through 8 and back to 2, turning to stop.
+    table, slowly past each chair, through 8 and back to 2, turning to stop. The behaviors
+    with a goal (ToTV, ToKitchen, Serve) end standing still there for a second, so
+    that stopping at the goal is demonstrated; Wake hands over in the corridor.
     """
     half_pi = math.pi / 2
     return {
-        "ToTV": Behavior("ToTV", [GoTo("1", "ToTV", heading=half_pi)],
+        "ToTV": Behavior("ToTV", [GoTo("1", "ToTV", heading=half_pi), Wait(1.0, "ToTV")],
                          starts=("2", "4", "5", "6")),
         "Wake": Behavior("Wake", [GoTo("6", "Wake", tolerance=0.3), GoTo("5", "Wake")],
                          starts=("3",)),
         "ToKitchen": Behavior("ToKitchen", [GoTo("6", "ToKitchen", tolerance=0.3),
                                             GoTo("5", "ToKitchen", tolerance=0.3),
                                             GoTo("2", "ToKitchen"),
-                                            Turn("ToKitchen", heading=half_pi)],
+                                            Turn("ToKitchen", heading=half_pi), Wait(1.0, "ToKitchen")],
                               starts=("7",)),
         "Serve": Behavior("Serve", [GoTo((7.6, 2.3), "Serve", pace=0.3, tolerance=0.3),
                                     GoTo((7.6, 5.6), "Serve", pace=0.25, tolerance=0.3),
@@ -494,7 +496,7 @@ def apartment_behaviors() -> dict[str, Behavior]:
                                     GoTo((10.4, 5.6), "Serve", pace=0.25, tolerance=0.3),
                                     GoTo((10.4, 2.3), "Serve", pace=0.25, tolerance=0.3),
                                     GoTo("2", "Serve", pace=0.3),
-                                    Turn("Serve", heading=half_pi)],
+                                    Turn("Serve", heading=half_pi), Wait(1.0, "Serve")],
                           starts=("2",)),
     }
 

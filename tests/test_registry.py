@@ -9,13 +9,14 @@ import pytest
 
 from hpsl import registry
 from hpsl.errors import HpslError
-from hpsl.layers import BayesianContextLayer, ObservationLayer, PSLContextLayer
+from hpsl.layers import BayesianContextLayer, ClampedContextLayer, ObservationLayer, PSLContextLayer
 from hpsl.modules import ForwardModule, NearestNeighbourInverse, PSLInverse, ReactiveFallback, TrustArbiter
 from hpsl.registry import DuplicateRegistration, Registry, UnknownName, load_plugins
 
 
 def test_shipped_names_resolve_to_the_shipped_classes():
-    assert registry.layers.names() == ("bayesian-context", "observation", "psl-context")
+    assert registry.layers.names() == ("bayesian-context", "clamped-context", "observation", "psl-context")
+    assert registry.layers.get("clamped-context") is ClampedContextLayer
     assert registry.layers.get("observation") is ObservationLayer
     assert registry.layers.get("bayesian-context") is BayesianContextLayer
     assert registry.layers.get("psl-context") is PSLContextLayer

@@ -68,7 +68,8 @@ def test_runs_closed_loop_on_the_fake_world(demos):
     # started near the wander demonstration's start, the robot recognises and reproduces it
     chosen = [m.chosen for m in recorder["arbiter/command"]]
     assert chosen.count("inverse") == 120
-    assert result.dominant("context") == ["wander"] * 120
+    # tick 0: no evidence yet, all contexts weigh the same (a tie is no decision)
+    assert result.dominant("context") == ["undecided"] + ["wander"] * 119
     assert result.bumps == 0
     assert np.linalg.norm(result.poses[-1, :2] - result.poses[0, :2]) > 1.5
     # started where spinning was shown, it spins: context "spin", little travel
@@ -289,7 +290,7 @@ def test_runs_on_the_dart_world_too(demos):
 
     stack = two_layer().train(demos)  # demonstrated in the fake world, reproduced in DART
     result = stack.run(DartWorld(room(), seed=3), 100, seed=0, start=(1.6, 2.1, 0.05))
-    assert result.dominant("context") == ["wander"] * 100
+    assert result.dominant("context") == ["undecided"] + ["wander"] * 99
     assert result.bumps == 0
     assert np.linalg.norm(result.poses[-1, :2] - result.poses[0, :2]) > 1.2
 

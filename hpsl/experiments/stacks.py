@@ -9,8 +9,8 @@ __all__ = ["PRESETS", "apartment_stack"]
 PRESETS = ("controller", "paper")
 
 
-def apartment_stack(preset: str = "controller", *, timing: str = "change", seed: int | None = 0,
-                    **observation: Any) -> Any:
+def apartment_stack(preset: str = "controller", *, timing: str = "change", context: Any = None,
+                    seed: int | None = 0, **observation: Any) -> Any:
     """The untrained two-layer stack of the apartment experiments and the ``hpsl`` job.
 
     ``stack.train(demonstrations)`` on the teacher's raw demonstrations gives exactly
@@ -26,6 +26,10 @@ def apartment_stack(preset: str = "controller", *, timing: str = "change", seed:
         no match floor, Paper VII's literal match set).
     timing
         ``"change"`` (default) or ``"fixed"`` (learn every recorded event).
+    context
+        The context layer: ``None`` for the Bayesian context layer (recognition), or a
+        layer for its place, e.g. ``ClampedContextLayer(responsibilities={"ToTV": 1})``
+        to command a behavior.
     seed
         The stack's seed.
     observation
@@ -41,4 +45,5 @@ def apartment_stack(preset: str = "controller", *, timing: str = "change", seed:
         params = ObservationParams.controller(timing=timing, **observation)
     else:
         params = ObservationParams(timing=timing, **observation)
-    return Stack([ObservationLayer(params), BayesianContextLayer()], default_modules(), seed=seed)
+    context = BayesianContextLayer() if context is None else context
+    return Stack([ObservationLayer(params), context], default_modules(), seed=seed)

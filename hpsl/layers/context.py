@@ -28,9 +28,10 @@ import numpy as np
 
 from hpsl.bus import Input, Topic, WiringError, WiringTypeError, delayed
 from hpsl.layers.base import Inputs, LayerBase, LayerState, Outputs, labels_in_order
-from hpsl.layers.messages import ContextMatch, Responsibility
+from hpsl.layers.messages import ContextMatch, Responsibility, dominant_context
 
-__all__ = ["BayesianContextLayer", "ContextLayerBase", "ContextParams", "ContextState"]
+__all__ = ["BayesianContextLayer", "ClampedContextLayer", "ClampedParams", "ContextLayerBase", "ContextParams",
+           "ContextState"]
 
 
 def _unit(name: str):
@@ -247,7 +248,7 @@ class ContextLayerBase(LayerBase):
         return keep_share(base, state.contexts.index(msg.predicted_next), self.params.top_down)
 
     def _publish(self, state: ContextState, tick: int, predicted_next: str | None = None) -> Outputs:
-        dominant = state.contexts[int(np.argmax(state.lam))] if len(state.contexts) else ""
+        dominant = dominant_context(state.contexts, state.lam)
         return {self.up_topic.name: Responsibility(
             tick=tick, source=self.name, contexts=state.contexts, lam=state.lam,
             dominant=dominant, predicted_next=predicted_next)}
@@ -277,4 +278,91 @@ class BayesianContextLayer(ContextLayerBase):
             state.lam = self._bayes(state, prior, msg)
         else:
             state.lam = _normalised(prior)
+        return self._publish(state, tick)
+
+
+def _weights(value: Any) -> dict[str, float]:
+    if not isinstance(value, dict) or not value:
+        raise ValueError(f"responsibilities must be a non-empty mapping context -> weight, got {value!r}")
+    out = {}
+    for name, w in value.items():
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"responsibilities: context names are non-empty strings, got {name!r}")
+        if isinstance(w, bool) or not isinstance(w, (int, float, np.integer, np.floating)) \
+                or not np.isfinite(w) or w < 0:
+            raise ValueError(f"responsibilities: the weight of {name!r} must be a finite number >= 0, got {w!r}")
+        out[name] = float(w)
+    if sum(out.values()) <= 0:
+        raise ValueError(f"responsibilities must not all be 0, got {out}")
+    return out
+
+
+@attrs.frozen
+class ClampedParams:
+    """Parameters of the clamped context layer.
+
+    Attributes
+    ----------
+    responsibilities
+        Context name to weight (normalised over the learned contexts; contexts not
+        named get 0), e.g. ``{"ToTV": 1.0}``.
+    """
+
+    responsibilities: dict[str, float] = attrs.field(converter=_weights)
+
+
+class ClampedContextLayer(ContextLayerBase):
+    """A context layer whose ``λ`` is set from outside: a top-down command.
+
+    Paper VII: "the responsibility signal controls which behavior is active". Put it
+    where the Bayesian context layer goes and the robot performs the behaviors named::
+
+        stack = apartment_stack(context=ClampedContextLayer(responsibilities={"ToTV": 1.0}))
+
+    It reads the bottom-up matches (so it fits the same place) but ignores them.
+    ``set_responsibilities(state, {...})`` changes the command during a run, e.g. from a
+    module or between runs.
+
+    Raises
+    ------
+    KeyError
+        At training, when a clamped context is not among the demonstrations' labels.
+    """
+
+    default_name = "context"
+    params_type = ClampedParams
+
+    def __init__(self, params: ClampedParams | None = None, *, responsibilities: dict[str, float] | None = None,
+                 name: str | None = None, period: int = 1, below: Topic | None = None,
+                 above: Topic | None = None):
+        if params is None:
+            if responsibilities is None:
+                raise ValueError("ClampedContextLayer needs responsibilities={context: weight, ...}")
+            params = ClampedParams(responsibilities=responsibilities)
+        elif responsibilities is not None:
+            raise ValueError("give either params or responsibilities, not both")
+        super().__init__(params, name=name, period=period, below=below, above=above)
+
+    def train(self, state: ContextState, demonstrations: Sequence[Any]) -> None:
+        state.contexts = labels_in_order(demonstrations)
+        self._clamped(state, self.params.responsibilities)  # an unknown context is an error now
+        state.trained = True
+        state.reset()
+        state.lam = self._clamped(state, self.params.responsibilities)
+
+    def _clamped(self, state: ContextState, weights: dict[str, float]) -> np.ndarray:
+        lam = self._aligned(state, list(weights), np.array(list(weights.values())), "the clamp")
+        if lam.sum() <= 0:
+            raise ValueError(f"{self.name!r}: the clamp gives every context weight 0")
+        return lam / lam.sum()
+
+    def start(self, state: ContextState, info: Any) -> None:
+        state.lam = self._clamped(state, self.params.responsibilities)
+
+    def set_responsibilities(self, state: ContextState, responsibilities: dict[str, float]) -> None:
+        """Command other behaviors: ``λ`` from now on (until the next run starts)."""
+        state.lam = self._clamped(state, _weights(responsibilities))
+
+    def step(self, state: ContextState, tick: int, inputs: Inputs) -> Outputs:
+        self._check_ready(state)
         return self._publish(state, tick)

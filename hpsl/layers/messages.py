@@ -7,6 +7,8 @@ reads.
 
 from __future__ import annotations
 
+from typing import Any, Sequence
+
 import attrs
 import numpy as np
 
@@ -93,6 +95,22 @@ class ContextMatch(Message):
     def __attrs_post_init__(self) -> None:
         if self.match.shape != (len(self.contexts),):
             raise ValueError(f"ContextMatch: {len(self.contexts)} contexts but match has shape {self.match.shape}")
+
+
+UNDECIDED = "undecided"
+"""What :func:`dominant_context` names when the top responsibilities tie."""
+
+
+def dominant_context(contexts: Sequence[str], lam: Any, tol: float = 1e-6) -> str:
+    """The context with the largest ``λ``, or :data:`UNDECIDED` when the top two are within ``tol``
+    (at the start of a run all contexts weigh the same: that is no decision for the first one)."""
+    lam = np.asarray(lam, dtype=float)
+    if lam.size == 0:
+        return ""
+    order = np.argsort(-lam, kind="stable")
+    if lam.size > 1 and lam[order[0]] - lam[order[1]] <= tol:
+        return UNDECIDED
+    return contexts[int(order[0])]
 
 
 @attrs.frozen(kw_only=True, eq=False)

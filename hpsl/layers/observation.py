@@ -35,6 +35,17 @@ __all__ = ["ObservationLayer", "ObservationParams", "ObservationState"]
 
 _LEARNERS = ("fuzzy", "discrete")
 TIMINGS = ("fixed", "change")
+START_MARKER = -10.0
+"""The start marker event is this many cone widths below 0 in every dimension."""
+
+
+@attrs.frozen
+class _Marked:
+    """A demonstration with the start marker prepended (what the learner sees)."""
+
+    label: str
+    events: np.ndarray
+    layout: Any
 
 
 def _share_in(name: str, low: float, high: float, *, low_open: bool = False, high_open: bool = False):
@@ -90,6 +101,14 @@ class ObservationParams:
         the demonstration's final stop (:func:`hpsl.demos.events_on_change` with
         ``keep_last=True``). The stack still runs at the recorded rate either way; the
         demonstrations need a ``layout`` for ``"change"``.
+    start_marker
+        Put a marker event (``START_MARKER · eps`` in every dimension, far from any real
+        event) before every demonstration and at the start of every run, so that
+        hypotheses can tell "the run starts here" from "a behavior ended here": a
+        behavior that starts where another (or it itself) ends standing still would
+        otherwise see the same stopped event before its first move as before its
+        final stop (Serve starts in the kitchen, where ToKitchen and Serve stop).
+        On in the controller preset.
     """
 
     learner: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(_LEARNERS))
@@ -102,6 +121,7 @@ class ObservationParams:
     strategy: str = attrs.field(default="paper7", validator=_one_of("strategy", STRATEGIES))
     history: int | None = attrs.field(default=None)
     timing: str = attrs.field(default="fixed", validator=_one_of("timing", TIMINGS))
+    start_marker: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))
 
     @eps.validator
     def _check_eps(self, _a: Any, value: Any) -> None:
@@ -112,8 +132,11 @@ class ObservationParams:
     @classmethod
     def controller(cls, eps: Any = None, alpha_hat: float = 0.9, **overrides: Any) -> "ObservationParams":
         """The controller preset of SPEC section 3 (mean conjunction, match floor 0.65,
-        saturation at ``alpha_hat``), the settings that reproduce behaviors best."""
-        values = dict(eps=eps, alpha_hat=alpha_hat, conjunction="mean", match_floor=0.65, saturation=alpha_hat)
+        saturation at ``alpha_hat``) with per-context match sets (``strategy="contexts"``,
+        so that the responsibilities decide which hypotheses drive): the settings that
+        reproduce behaviors best. ``strategy="paper7"`` gives Paper VII's literal rule."""
+        values = dict(eps=eps, alpha_hat=alpha_hat, conjunction="mean", match_floor=0.65, saturation=alpha_hat,
+                      strategy="contexts", start_marker=True)
         values.update(overrides)
         return cls(**values)
 
@@ -296,6 +319,7 @@ class ObservationState(LayerState):
         self.learner = params.learner
         self.backend = _FuzzyBackend(params) if params.learner == "fuzzy" else _DiscreteBackend(params)
         self.history_limit = params.history
+        self.start_marker = params.start_marker
         self._clear_running()
 
     def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -310,7 +334,10 @@ class ObservationState(LayerState):
         super().restore(meta, arrays)
 
     def _clear_running(self) -> None:
-        self.history: deque[np.ndarray] = deque(maxlen=self._history_len())
+        self.history: deque[np.ndarray] = deque(maxlen=max(2, self._history_len()) if self.start_marker
+                                                else self._history_len())
+        if self.start_marker and self.trained and self.backend.eps is not None:
+            self.history.append(START_MARKER * self.backend.eps)
         self.last_members: dict[str, Any] = {}
         self.last_event: np.ndarray | None = None
 
@@ -397,6 +424,11 @@ class ObservationLayer(LayerBase):
             raise ValueError(f"{self.name!r}: train needs at least one demonstration")
         if self.params.timing == "change":
             demonstrations = [_on_change(d, i) for i, d in enumerate(demonstrations)]
+        if self.params.start_marker:
+            eps = np.asarray(_resolve_eps(self.params, demonstrations), dtype=float)
+            demonstrations = [_Marked(d.label, np.vstack([START_MARKER * np.broadcast_to(eps, e.shape[1:]), e]),
+                                      getattr(d, "layout", None))
+                              for i, d in enumerate(demonstrations) for e in (_events_of(d, i),)]
         state.backend.train(demonstrations)
         state.trained = True
         state.reset()

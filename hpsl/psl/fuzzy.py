@@ -25,7 +25,7 @@ from hpsl.psl.trace import LearningTrace
 
 CONJUNCTIONS = ("min", "product", "mean", "rms")
 SELECTIONS = ("longest", "best-match")
-STRATEGIES = ("paper7", "paper6")
+STRATEGIES = ("paper7", "paper6", "contexts")
 
 _FILE_KIND = "FuzzyPSL"
 _FILE_VERSION = 1
@@ -235,9 +235,16 @@ class FuzzyPSL:
         ``"longest"`` (Paper VII: longest matching, then best match) or ``"best-match"``
         (best match, then longest).
     strategy
-        ``"paper7"`` (match set of Paper VII, center-of-max) or ``"paper6"`` (per distinct
+        ``"paper7"`` (match set of Paper VII, center-of-max), ``"paper6"`` (per distinct
         head the best-matching then longest hypothesis, weights ``α·C̃``, squared
-        center-of-sum defuzzification).
+        center-of-sum defuzzification) or ``"contexts"`` (one match per context: the
+        matching hypothesis with the highest ``α(h)·C(h)`` in that context, ties to the
+        longest; the combined prediction weighs each context's choice by ``λ(C)·C(h)``,
+        so the responsibilities decide which hypothesis drives; center of max;
+        ``selection`` does not apply; learning grows ``h̄`` from any trusted match whose
+        head fits). ``"contexts"``
+        is what the controller preset uses: under ``"paper7"`` the match set is one
+        hypothesis whatever ``λ`` says, and ``λ`` only scales the trust.
     dim
         The event dimension; inferred from ``eps`` when it is a vector, otherwise fixed by
         the first demonstration.
@@ -294,10 +301,12 @@ class FuzzyPSL:
     @classmethod
     def controller_preset(cls, eps, alpha_hat: float = 0.9, **kwargs) -> "FuzzyPSL":
         """The documented controller preset: mean conjunction, match floor 0.65,
-        saturation at ``alpha_hat`` (SPEC section 3)."""
+        saturation at ``alpha_hat`` (SPEC section 3) and per-context match sets
+        (``strategy="contexts"``), so that the responsibilities steer."""
         kwargs.setdefault("conjunction", "mean")
         kwargs.setdefault("match_floor", 0.65)
         kwargs.setdefault("saturation", alpha_hat)
+        kwargs.setdefault("strategy", "contexts")
         return cls(eps, alpha_hat, **kwargs)
 
     # ------------------------------------------------------------------ storage
@@ -556,6 +565,52 @@ class FuzzyPSL:
                 return self._levels[ell].ids.data[pos], alphas[ell][pos]
         return empty  # pragma: no cover
 
+    def _matches(self, alphas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Every matching hypothesis and its α, longest first (creation order within a length)."""
+        ids_l, a_l = [], []
+        for ell in range(len(alphas) - 1, -1, -1):
+            nz = np.flatnonzero(alphas[ell])
+            if nz.size:
+                ids_l.append(self._levels[ell].ids.data[nz])
+                a_l.append(alphas[ell][nz])
+        if not ids_l:
+            return np.zeros(0, np.int64), np.zeros(0)
+        return np.concatenate(ids_l), np.concatenate(a_l)
+
+    def _context_match_sets(self, alphas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """One hypothesis per context (``strategy="contexts"``): the matching hypothesis
+        with the highest ``α(h)·C(h)`` in that context (ties: the longest, then the
+        earliest created); a context that trusts no matching hypothesis has none.
+
+        Returns the chosen hypotheses ``ids`` (distinct, sorted) and ``member``
+        (|ids|, K), True where a hypothesis is a context's choice.
+        """
+        k = len(self._contexts)
+        ids, alpha = self._matches(alphas)
+        if ids.size == 0:
+            return ids, np.zeros((0, k), dtype=bool)
+        score = alpha[:, None] * self._confidence_matrix(ids)       # (n, K)
+        top = score.max(axis=0)
+        first = np.argmax(score >= top - _TOL, axis=0)              # longest among the (near) ties
+        has = top > 0.0
+        chosen = ids[first[has]]
+        out = np.unique(chosen)
+        member = np.zeros((out.size, k), dtype=bool)
+        member[np.searchsorted(out, chosen), np.flatnonzero(has)] = True
+        return out, member
+
+    def _context_weights(self, ids: np.ndarray, member: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """Weights under ``strategy="contexts"``: each column of ``lam`` (K, J) mixes the
+        contexts' choices by ``λ(C)·C(h)``, normalised over the contexts that chose any
+        (a context without a prediction does not dilute the others). Returns (|ids|, J)."""
+        conf = np.where(member, self._confidence_matrix(ids), 0.0)
+        has = member.any(axis=0).astype(float)                   # (K,)
+        total = has @ lam                                         # (J,)
+        w = conf @ lam
+        np.divide(w, total, out=w, where=total > 0)
+        w[:, total <= 0] = 0.0
+        return w
+
     def _weights(self, ids: np.ndarray, alpha: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """Weights ``M(h)`` for each hypothesis in the match set under each column of ``lam``.
 
@@ -621,7 +676,13 @@ class FuzzyPSL:
         if hist_s is None:
             return _no_prediction(self)
         lam = self._lambda(responsibilities)
-        ids, alpha = self._match_set(self._match(hist_s, hist_s.shape[0] - 1))
+        alphas = self._match(hist_s, hist_s.shape[0] - 1)
+        if self.strategy == "contexts":
+            ids, member = self._context_match_sets(alphas)
+            if ids.size == 0:
+                return _no_prediction(self)
+            return self._prediction(ids, self._context_weights(ids, member, lam[:, None])[:, 0], None)
+        ids, alpha = self._match_set(alphas)
         if ids.size == 0:
             return _no_prediction(self)
         w = self._weights(ids, alpha, lam[:, None])[:, 0]
@@ -636,13 +697,19 @@ class FuzzyPSL:
             return none, {c: none for c in self._contexts}
         k = len(self._contexts)
         lam = self._lambda(responsibilities)
-        ids, alpha = self._match_set(self._match(hist_s, hist_s.shape[0] - 1))
+        alphas = self._match(hist_s, hist_s.shape[0] - 1)
+        cols = np.concatenate([lam[:, None], np.eye(k)], axis=1)
+        if self.strategy == "contexts":
+            ids, member = self._context_match_sets(alphas)
+            w = self._context_weights(ids, member, cols) if ids.size else None
+            pair = None
+        else:
+            ids, alpha = self._match_set(alphas)
+            w = self._weights(ids, alpha, cols) if ids.size else None
+            pair = self._pairwise(ids) if ids.size else None
         if ids.size == 0:
             none = _no_prediction(self)
             return none, {c: none for c in self._contexts}
-        cols = np.concatenate([lam[:, None], np.eye(k)], axis=1)
-        w = self._weights(ids, alpha, cols)
-        pair = self._pairwise(ids)
         combined = self._prediction(ids, w[:, 0], pair)
         per = {c: self._prediction(ids, w[:, j + 1], pair) for j, c in enumerate(self._contexts)}
         return combined, per
@@ -706,7 +773,14 @@ class FuzzyPSL:
         alpha_hat, saturation = self.alpha_hat, self.saturation
         for t in range(T - 1):
             alphas = self._match(ev_s, t)
-            ids, alpha = self._match_set(alphas)
+            if self.strategy == "contexts":
+                # every match the active context trusts takes part in finding h̄; the
+                # prediction is the best of them by α·C (see _context_match_sets)
+                ids, alpha = self._matches(alphas)
+                trusted = self._confidence_matrix(ids)[:, k] > 0.0
+                ids, alpha = ids[trusted], alpha[trusted]
+            else:
+                ids, alpha = self._match_set(alphas)
             nxt_s = ev_s[t + 1]
             new_alpha = 0.0
             new_idx = -1
@@ -715,11 +789,18 @@ class FuzzyPSL:
                 w = self._confidence_matrix(ids)[:, k]
                 if self.strategy == "paper6":
                     w = w * alpha
-                pred = self._prediction(ids, w, self._pairwise(ids))
+                head_fit = self._membership(self._head_s.data[ids], nxt_s)
+                if self.strategy == "contexts":  # the one best α·C drives (ties: the longest)
+                    rank = alpha * w
+                    top = int(np.argmax(rank >= rank.max() - _TOL))
+                    pred = self._prediction(ids[top:top + 1], w[top:top + 1], None)
+                    fit_best = float(w[top] * head_fit[top])
+                else:
+                    rank = w
+                    pred = self._prediction(ids, w, self._pairwise(ids))
+                    fit_best = float(np.max(w * head_fit))
                 predictions[t] = pred.event
                 trust[t] = pred.trust
-                head_fit = self._membership(self._head_s.data[ids], nxt_s)
-                fit_best = float(np.max(w * head_fit))
             if fit_best < alpha_hat:
                 fitting = np.flatnonzero((w > 0.0) & (head_fit >= alpha_hat)) if ids.size else ()
                 if len(fitting) == 0:
@@ -727,7 +808,7 @@ class FuzzyPSL:
                         new_idx = self._add_hypothesis(None, ev[t], ev[t + 1])
                         new_alpha = 1.0
                 else:
-                    j = fitting[int(np.argmax(w[fitting]))]
+                    j = fitting[int(np.argmax(rank[fitting]))]
                     hbar = int(ids[j])
                     conf = self._num[hbar, k] / self._den[hbar, k] if self._den[hbar, k] > 0 else 0.0
                     older = t - int(self._length.data[hbar])

@@ -418,3 +418,77 @@ def test_saved_file_has_the_usual_mode_and_npy_is_refused(tmp_path):
         np.save(fh, np.arange(3))
     with pytest.raises(FileFormatError, match="single numpy array"):
         FuzzyPSL.load(npy)
+
+
+# --------------------------------------------------------------- contexts steer
+def opposite_turns():
+    """Two contexts that see (nearly) the same views but turn opposite ways.
+
+    Events are (v, ω, y): the action of the previous step, then the view. The views of
+    'right' are 0.02 off those of 'left' (as two demonstrations never see exactly the
+    same laser ranges), so under Paper VII's literal match set the one best-matching
+    hypothesis of the longest level is 'left''s or 'right''s, whatever λ says.
+    """
+    left = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [1.0, 1.0, 2.0], [1.0, 1.0, 3.0]])
+    right = np.array([[0.0, 0.0, 0.02], [1.0, -1.0, 1.02], [1.0, -1.0, 2.02], [1.0, -1.0, 3.02]])
+    return left, right
+
+
+@pytest.mark.parametrize("conjunction, floor", [("min", 0.0), ("mean", 0.65)])
+def test_contexts_strategy_lets_lambda_choose_the_command(conjunction, floor):
+    left, right = opposite_turns()
+    psl = FuzzyPSL([0.5, 0.5, 0.5], alpha_hat=0.9, conjunction=conjunction, match_floor=floor,
+                   saturation=0.9, strategy="contexts")
+    psl.learn(left, context="left")
+    psl.learn(right, context="right")
+    for history in ([[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.02]], [[0.0, 0.0, 0.01]]):
+        turn_left = psl.predict(history, responsibilities={"left": 1.0, "right": 0.0})
+        turn_right = psl.predict(history, responsibilities={"left": 0.0, "right": 1.0})
+        assert turn_left.event[1] == 1.0 and turn_right.event[1] == -1.0
+        # a mostly-left λ still drives left, a mostly-right λ right
+        assert psl.predict(history, responsibilities={"left": 0.7, "right": 0.3}).event[1] == 1.0
+        assert psl.predict(history, responsibilities={"left": 0.3, "right": 0.7}).event[1] == -1.0
+        # each context's own prediction is its own turn (the evidence recognition compares)
+        _, per = psl.predict_with_contexts(history)
+        assert per["left"].event[1] == 1.0 and per["right"].event[1] == -1.0
+
+
+def test_paper7_literal_match_set_ignores_lambda():
+    left, right = opposite_turns()
+    psl = FuzzyPSL([0.5, 0.5, 0.5], alpha_hat=0.9, saturation=0.9, strategy="paper7")
+    psl.learn(left, context="left")
+    psl.learn(right, context="right")
+    history = [[0.0, 0.0, 0.0]]  # left's view exactly: its hypothesis is the one match set member
+    lam_left = psl.predict(history, responsibilities={"left": 1.0, "right": 0.0})
+    lam_mostly_right = psl.predict(history, responsibilities={"left": 0.1, "right": 0.9})
+    assert lam_left.event[1] == 1.0 and lam_mostly_right.event[1] == 1.0  # λ only scales the trust
+    assert lam_mostly_right.trust < lam_left.trust
+    assert psl.predict(history, responsibilities={"left": 0.0, "right": 1.0}).event is None
+
+
+def test_contexts_strategy_falls_back_on_a_context_that_matches():
+    left, right = opposite_turns()
+    psl = FuzzyPSL([0.5, 0.5, 0.5], alpha_hat=0.9, strategy="contexts")
+    psl.learn(left, context="left")
+    psl.learn(np.vstack([right, [[1.0, -1.0, 9.0]]]), context="right")
+    # only 'right' knows what follows view 3: even under λ = mostly left it predicts, at right's trust
+    p = psl.predict([[1.0, -1.0, 3.02]], responsibilities={"left": 0.99, "right": 0.01})
+    assert p.event is not None and p.event[2] == 9.0 and p.trust == 1.0
+
+
+def test_controller_preset_uses_per_context_match_sets():
+    assert FuzzyPSL.controller_preset(0.5).strategy == "contexts"
+    assert FuzzyPSL.controller_preset(0.5, strategy="paper7").strategy == "paper7"
+
+
+def test_contexts_strategy_round_trips(tmp_path):
+    left, right = opposite_turns()
+    psl = FuzzyPSL(0.5, alpha_hat=0.9, strategy="contexts")
+    psl.learn(left, context="left")
+    psl.learn(right, context="right")
+    psl.save(tmp_path / "lib.npz")
+    back = FuzzyPSL.load(tmp_path / "lib.npz")
+    assert back.strategy == "contexts"
+    h = [[0.0, 0.0, 0.01]]
+    for lam in ({"left": 1.0}, {"right": 1.0}):
+        np.testing.assert_array_equal(back.predict(h, lam).event, psl.predict(h, lam).event)

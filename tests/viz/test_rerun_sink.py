@@ -105,7 +105,7 @@ def test_dominant_context_changes_become_text_events(tmp_path):
     top = rec.texts("responsibility/psl-context/dominant")
     # the layer above runs every 5 ticks; it expects cw once ccw is established, and ccw back once
     # cw holds the dominance share (0.6)
-    assert top == [(0, "psl-context: ccw"), (5, "psl-context: ccw (next: cw)"),
+    assert top == [(0, "psl-context: undecided"), (5, "psl-context: ccw (next: cw)"),
                    (75, "psl-context: cw (next: cw)"), (80, "psl-context: cw (next: ccw)")]
     ticks, observed = rec.scalars("event/d1/observed")  # no layout: dimensions are numbered
     np.testing.assert_allclose(observed, events[:, 1])
