@@ -3,7 +3,10 @@
 ``hpsl`` alone runs the default job, ``hpsl apartment``: the scripted teacher
 demonstrates four behaviors in the DART apartment, a two-layer stack learns them,
 recognizes held-out demonstrations and drives the robot (see :mod:`hpsl.jobs`).
-``hpsl sine`` is Paper IV's Case 3; ``hpsl teleop`` records a demonstration by hand.
+``hpsl experiment NAME`` runs one of the dissertation's experiments into a run folder
+(:mod:`hpsl.experiments`; ``hpsl experiment --list`` names them); ``hpsl sine`` and
+``hpsl recognize`` are the ``sine`` and ``recognition`` experiments' jobs with their own
+options; ``hpsl teleop`` records a demonstration by hand.
 """
 
 from __future__ import annotations
@@ -21,14 +24,14 @@ _PLUGINS = {
 
 
 def _sine(args: argparse.Namespace) -> int:
-    from hpsl.jobs import sine_job
+    from hpsl.experiments.sine import sine_job
 
     sine_job(duration=args.duration, noise=args.noise, sigma2=args.sigma2, seed=args.seed, rrd=args.rrd)
     return 0
 
 
 def _apartment(args: argparse.Namespace) -> int:
-    from hpsl.jobs import apartment_job
+    from hpsl.experiments.apartment import apartment_job
 
     apartment_job(sim=args.sim, demos_per_behavior=args.demos, ticks=args.ticks,
                   starts=tuple(args.starts), out=args.out, seed=args.seed, preset=args.preset,
@@ -37,14 +40,57 @@ def _apartment(args: argparse.Namespace) -> int:
 
 
 def _recognize(args: argparse.Namespace) -> int:
-    from hpsl.jobs import corridor_recognition_job
+    from hpsl.experiments.recognition import corridor_recognition_job
 
     corridor_recognition_job(demos_per_skill=args.demos, tests=args.tests, nu=args.nu, seed=args.seed)
     return 0
 
 
+def _experiment(args: argparse.Namespace) -> int:
+    from hpsl.experiments import EXPERIMENTS, experiment, run_experiment
+
+    if args.list:
+        width = max(map(len, EXPERIMENTS))
+        for name in sorted(EXPERIMENTS):
+            print(f"{name:{width}s}  {experiment(name).SUMMARY}")
+        return 0
+    if args.name is None:
+        raise ValueError(f"name an experiment (one of: {', '.join(sorted(EXPERIMENTS))}) or pass --list")
+    run_experiment(args.name, quick=args.quick, workers=args.workers, engine=args.engine, out=args.out,
+                   seed=args.seed)
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative whole number, got {text!r}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the command's error format: one ``hpsl: error:`` line, exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"hpsl: error: {message} (see: {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="hpsl", description="hierarchical Predictive Sequence Learning")
+    ap = _Parser(prog="hpsl", description="hierarchical Predictive Sequence Learning")
     sub = ap.add_subparsers(dest="command")
     apt = sub.add_parser("apartment", help="the default job: learn, recognize and reproduce four "
                          "behaviors in the apartment")
@@ -76,6 +122,17 @@ def _parser() -> argparse.ArgumentParser:
     sine.add_argument("--rrd", default=None, help="write the accumulated-error and library-size "
                       "curves (Paper IV figure 3) to this rerun file")
     sine.set_defaults(func=_sine)
+    exp = sub.add_parser("experiment", help="run one of the dissertation's experiments into a run folder")
+    exp.add_argument("name", nargs="?", help="the experiment (see --list)")
+    exp.add_argument("--list", action="store_true", help="list the experiments and exit")
+    exp.add_argument("--quick", action="store_true", help="the short form (fake world, few trials)")
+    exp.add_argument("--workers", type=_positive_int, default=None,
+                     help="parallel workers for trials and demonstrations (default: one per core)")
+    exp.add_argument("--engine", choices=("process", "ray"), default="process",
+                     help="a local process pool (default) or Ray tasks (needs hpsl[ray]; joins RAY_ADDRESS)")
+    exp.add_argument("--out", default=None, help="the run folder (default hpsl-out/experiments/NAME)")
+    exp.add_argument("--seed", type=_seed, default=0, help="the experiment's seed (default 0)")
+    exp.set_defaults(func=_experiment)
     for name, (module, help_text) in _PLUGINS.items():
         mod = importlib.import_module(module)  # these modules import dartpy/rerun only when run
         p = sub.add_parser(name, help=help_text)

@@ -58,3 +58,33 @@ def test_bad_input_is_one_clear_line_not_a_traceback(capsys, tmp_path):
     assert "Traceback" not in err
     assert main(["--demos", "0", "--out", str(tmp_path)]) == 2
     assert "demos_per_behavior and ticks must be >= 1" in capsys.readouterr().err
+
+
+def test_experiment_list_and_errors(capsys, tmp_path):
+    assert main(["experiment", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert "control-recognition" in out and "Paper VII table 1" in out and "target-reaching" in out
+    assert main(["experiment", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hpsl: error: unknown experiment 'nope'; choose one of: apartment,")
+    assert err.count("\n") == 1
+    assert main(["experiment"]) == 2
+    assert "name an experiment" in capsys.readouterr().err
+    import pytest
+
+    for bad in (["--workers", "0"], ["--workers", "two"], ["--seed", "-3"], ["--engine", "dask"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["experiment", "sine", *bad])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith("hpsl: error: argument") and err.count("\n") == 1, err
+
+
+def test_experiment_runs_into_its_run_folder(capsys, tmp_path):
+    assert main(["experiment", "sine", "--quick", "--out", str(tmp_path), "--seed", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "# Paper IV Case 3" in out
+    import json
+
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert config["parameters"]["seed"] == 2 and config["parameters"]["duration"] == 50.0

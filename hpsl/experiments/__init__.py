@@ -1,5 +1,57 @@
-"""The dissertation's experiments as commands, and the stacks they run."""
+"""The dissertation's experiments as commands: one module each, run by name.
+
+Each experiment module has ``SUMMARY`` (one line for ``hpsl experiment --list``) and
+``run(*, quick, workers, engine, out, seed, echo) -> dict``, which writes a run folder
+(:mod:`hpsl.experiments.report`) and returns the figures it printed. Closed-loop
+trials run through :mod:`hpsl.experiments.trials`; the stacks come from
+:mod:`hpsl.experiments.stacks`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Callable
 
 from hpsl.experiments.stacks import PRESETS, apartment_stack
 
-__all__ = ["PRESETS", "apartment_stack"]
+__all__ = ["EXPERIMENTS", "PRESETS", "apartment_stack", "experiment", "run_experiment", "default_out"]
+
+#: experiment name -> module (imported when the experiment is asked for)
+EXPERIMENTS: dict[str, str] = {
+    "apartment": "hpsl.experiments.apartment",
+    "control-recognition": "hpsl.experiments.control_recognition",
+    "recognition": "hpsl.experiments.recognition",
+    "sine": "hpsl.experiments.sine",
+    "target-reaching": "hpsl.experiments.target_reaching",
+}
+
+
+def experiment(name: str) -> ModuleType:
+    """The module of experiment ``name``; ``KeyError`` listing the valid names otherwise."""
+    if name not in EXPERIMENTS:
+        raise KeyError(f"unknown experiment {name!r}; choose one of: {', '.join(sorted(EXPERIMENTS))}")
+    return importlib.import_module(EXPERIMENTS[name])
+
+
+def default_out(name: str) -> Path:
+    """Where a run folder goes by default: ``hpsl-out/experiments/NAME``."""
+    return Path("hpsl-out") / "experiments" / name
+
+
+def run_experiment(name: str, *, quick: bool = False, workers: int | None = None, engine: str = "process",
+                   out: str | Path | None = None, seed: int = 0,
+                   echo: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run experiment ``name`` (its ``--quick`` form with ``quick``) into the run folder ``out``."""
+    from hpsl.experiments.trials import ENGINES, _check_workers
+
+    module = experiment(name)
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+    if workers is not None:
+        _check_workers(workers)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+    out = default_out(name) if out is None else Path(out)
+    return module.run(quick=quick, workers=workers, engine=engine, out=out, seed=seed, echo=echo)

@@ -1,0 +1,148 @@
+"""Trials: judging a run, drawing starts, and the same records for any worker count and engine."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hpsl.experiments.trials import (UNDECIDED, Goal, Trial, context_segments, demonstrate, draw_starts,
+                                     judge, run_trial, run_trials)
+from hpsl.worlds.builtin import apartment
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return apartment()
+
+
+def _poses(*points, repeat=1):
+    return np.array([[x, y, 0.0] for x, y in points for _ in range(repeat)], dtype=float)
+
+
+def test_judge_counts_arrivals_after_leaving_and_checks_via_and_avoid(flat):
+    # kitchen (2) -> out -> 8 -> back to 2 and stand: Serve's lap
+    lap = _poses((9.0, 1.5), (9.0, 2.4), (7.6, 3.0), (9.0, 5.8), (10.4, 3.0), (9.0, 1.5), repeat=50)
+    rec = judge(flat, lap, Goal("2", via=("8",)))
+    assert rec["regions"] == [{"region": "2", "tick": 0}, {"region": "8", "tick": 150}]
+    assert [a["region"] for a in rec["arrivals"]] == ["8", "2"]
+    assert rec["goal_reached"] and rec["goal_tick"] == 250
+    assert rec["stopped_at_goal"] and rec["moved_at_end"] == 0.0 and rec["end_region"] == "2"
+    # the same lap does not reach the kitchen "the demonstrated way" (it passed 8)
+    assert judge(flat, lap, Goal("2", avoid=("8",)))["goal_reached"] is False
+    # without via, the first return to 2 counts
+    assert judge(flat, lap, Goal("2"))["goal_tick"] == 250
+    # wobbling over the edge of the start region is no arrival
+    wobble = _poses((9.0, 1.5), (9.0, 2.0), (9.0, 1.8), (9.0, 2.0), (9.0, 1.8), repeat=10)
+    assert judge(flat, wobble, Goal("2"))["arrivals"] == []
+
+
+def test_stopped_needs_standing_still_in_the_goal(flat):
+    moving = np.array([[9.0 + 0.01 * math.sin(t), 6.9, 0.0] for t in range(60)])
+    start = _poses((9.0, 4.9), repeat=20)  # north of the table, outside 1 and 8? 8 is y 5.4-6.2
+    path = np.vstack([_poses((10.9, 2.3), repeat=5), start, moving])
+    rec = judge(flat, path, Goal("1"))
+    assert rec["goal_reached"] and not rec["stopped_at_goal"]  # 40 ticks of 1 cm jiggles: 0.3 m
+    rec = judge(flat, np.vstack([path, _poses((9.0, 6.9), repeat=40)]), Goal("1"))
+    assert rec["stopped_at_goal"]
+
+
+def test_context_segments_run_lengths_and_undecided():
+    lam = np.array([[0.5, 0.5], [0.5, 0.5 + 1e-7], [0.6, 0.4], [0.7, 0.3], [0.2, 0.8]])
+    assert context_segments(lam, ("A", "B")) == [[UNDECIDED, 0, 2], ["A", 2, 2], ["B", 4, 1]]
+    assert context_segments(np.ones((3, 1)), ("all",)) == [["all", 0, 3]]
+    with pytest.raises(ValueError, match="does not fit"):
+        context_segments(lam, ("A",))
+
+
+def test_draw_starts_are_free_inside_seeded_and_respect_exclude(flat):
+    from hpsl.worlds.geometry import BoxSet, disc_overlaps
+
+    a = draw_starts(flat, "3", 20, seed=4, heading=-math.pi / 2, jitter=0.2)
+    assert a == draw_starts(flat, "3", 20, seed=4, heading=-math.pi / 2, jitter=0.2)
+    assert a != draw_starts(flat, "3", 20, seed=5, heading=-math.pi / 2, jitter=0.2)
+    boxes = BoxSet.of(flat.boxes)
+    region = flat.region("3")
+    for x, y, yaw in a:
+        assert region.contains(x, y) and not disc_overlaps(boxes, (x, y), 0.3, 0.0, 1.0)
+        assert abs(yaw + math.pi / 2) < 1.0
+    whole = flat.region("5")
+    b = draw_starts(flat, [whole, "6"], 30, seed=1, exclude=("6",))
+    assert all(whole.contains(x, y) for x, y, _ in b)
+    with pytest.raises(KeyError, match="nowhere"):
+        draw_starts(flat, "nowhere", 1, seed=0)
+    with pytest.raises(ValueError, match="positive int"):
+        draw_starts(flat, "3", 0, seed=0)
+
+
+def test_trial_checks_its_input(totv_stack, flat):
+    with pytest.raises(ValueError, match="sim must be"):
+        Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=10, sim="mujoco")
+    with pytest.raises(ValueError, match="ticks must be a positive int"):
+        Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=0)
+    with pytest.raises(ValueError, match="area name or a pose"):
+        Trial(str(totv_stack), flat.to_json(), (1.0, 2.0), seed=0, ticks=10)
+    with pytest.raises(KeyError, match="no region 'nowhere'"):
+        run_trial(Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=10, goal=Goal("nowhere"), sim="fake"))
+    with pytest.raises(FileNotFoundError, match="no stack file"):
+        run_trials([Trial("missing.npz", flat.to_json(), "4", seed=0, ticks=10, sim="fake")])
+    with pytest.raises(ValueError, match="workers must be a positive int"):
+        run_trials([Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=10, sim="fake")], workers=0)
+    with pytest.raises(ValueError, match="engine must be one of"):
+        run_trials([Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=10, sim="fake")], engine="dask")
+
+
+def _trials(stack, flat):
+    return [Trial(str(stack), flat.to_json(), start, seed=s, ticks=150, goal=Goal("1"), sim="fake", case="t")
+            for s, start in enumerate(["4", "6", (10.9, 2.3, 1.5), "2"])]
+
+
+def test_records_are_json_and_identical_for_one_and_two_workers(totv_stack, flat):
+    trials = _trials(totv_stack, flat)
+    lines = []
+    one = run_trials(trials, workers=1, progress=lines.append)
+    two = run_trials(trials, workers=2, progress=None)
+    assert json.dumps(one) == json.dumps(two)
+    assert lines[-1].startswith("  trials 4/4 done (")
+    rec = one[0]
+    assert rec["stack"] == "totv.npz" and rec["start"] == "4" and rec["start_pose"] == [10.95, 2.35, 1.5708]
+    assert rec["regions"][0] == {"region": "4", "tick": 0}
+    assert len(rec["path"]) == 16 and rec["path"][0] == rec["start_pose"]  # every 10th of 150, and the last
+    assert sum(n for _, _, n in rec["contexts"]["context"]) == 150
+    assert rec["ticks"] == 150
+    assert all(0 <= r["coverage"] <= 1 for r in one) and max(r["coverage"] for r in one) > 0.5
+    assert one[2]["start"] == [10.9, 2.3, 1.5]
+    # different seeds differ (sensor noise), the same trial again is the same
+    assert one[0]["path"] != one[1]["path"]
+    assert json.dumps(run_trial(trials[0])) == json.dumps(one[0])
+
+
+def test_any_executor_gives_the_same_records(totv_stack, flat):
+    from concurrent.futures import ThreadPoolExecutor
+
+    trials = _trials(totv_stack, flat)[:2]
+    with ThreadPoolExecutor(2) as pool:
+        threaded = run_trials(trials, executor=pool, progress=None)
+    assert json.dumps(threaded) == json.dumps(run_trials(trials, workers=1, progress=None))
+
+
+def test_ray_local_gives_the_same_records(totv_stack, flat):
+    pytest.importorskip("ray")
+    trials = _trials(totv_stack, flat)[:2]
+    ray_records = run_trials(trials, workers=2, engine="ray", progress=None)
+    assert json.dumps(ray_records) == json.dumps(run_trials(trials, workers=1, progress=None))
+
+
+def test_parallel_demonstrations_are_the_serial_ones():
+    from hpsl.teacher import Teacher, apartment_behaviors
+    from hpsl.worlds import FakeWorld
+
+    behaviors = {k: v for k, v in apartment_behaviors().items() if k in ("ToTV", "Wake")}
+    one = demonstrate(behaviors, 2, seed=3, sim="fake", workers=1, progress=None)
+    two = demonstrate(behaviors, 2, seed=3, sim="fake", workers=2, progress=None)
+    teacher = Teacher(FakeWorld(apartment(), seed=3), seed=3)
+    serial = [d for b in behaviors.values() for d in teacher.demonstrations(b, n=2)]
+    assert [d.label for d in one] == ["ToTV", "ToTV", "Wake", "Wake"]
+    for a, b, c in zip(one, two, serial):
+        assert np.array_equal(a.events, b.events) and np.array_equal(a.events, c.events)
+        assert a.step_labels == c.step_labels
