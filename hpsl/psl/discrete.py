@@ -448,6 +448,37 @@ class DiscretePSL:
             node = node[0].get(hist[i])
         return found
 
+    def probability(self, history: Sequence[Hashable], event: Hashable, *,
+                    strength: float = 1.0, alphabet: int = 64) -> float:
+        """Predictive probability of ``event`` after ``history``, from the matching counts.
+
+        Not part of Algorithm 1 (which only picks ``h_max``): a smoothed estimate for
+        likelihood-based recognition (:func:`hpsl.psl.switching_recognition`). Along
+        the matching bodies, shortest first, ``P_0 = 1 / alphabet`` and
+        ``P_k(e) = (hits_k(e) + strength·P_{k-1}(e)) / (N_k + strength)``, where
+        ``hits_k(e)`` counts the hypothesis ``body_k => e`` (0 if there is none) and
+        ``N_k`` the steps since the body's first hypothesis was created. Never 0.
+        Learning and prediction are unaffected.
+        """
+        if not (strength > 0) or isinstance(alphabet, bool) or not isinstance(alphabet, int) \
+                or alphabet < 1:
+            raise ValueError(f"strength must be > 0 and alphabet a positive int, got "
+                             f"{strength!r}, {alphabet!r}")
+        hist = [_START]
+        hist += as_events(history, what="history", min_len=0)
+        hits, base = self._hits, self._base
+        i = len(hist) - 1
+        node = self._root.get(hist[i])
+        p = 1.0 / alphabet
+        while node is not None:
+            heads = node[1]
+            total = node[2] - min(base[h] for h in heads.values())
+            h = heads.get(event)
+            p = ((hits[h] if h is not None else 0) + strength * p) / (total + strength)
+            i -= 1
+            node = node[0].get(hist[i])
+        return p
+
     def evaluate(self, seq: Sequence[Hashable]) -> DiscreteTrace:
         """Predict every next event of ``seq`` from its own past, without learning.
 
