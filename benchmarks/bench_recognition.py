@@ -18,7 +18,8 @@ Methods:
 - ``switch Markov-1``: the switching filter fed by first-order likelihoods (ablation).
 - ``switch DPSL-2``: the switching filter fed by faithful DiscretePSL(max_length=2).
 - ``switch APSL-2``: the switching filter fed by ArbitratedPSL(eager=2, max_length=2),
-  :func:`hpsl.psl.recognition.switching_recognition` with its defaults.
+  :func:`hpsl.psl.recognition.switching_recognition` with its defaults (stay 0.9995,
+  strength 50), then with a lower stay probability (faster switches, weaker holding).
 
 The window peers get the best ``nu`` of 10, 50 and 200 over the same seeds (a choice
 in their favour). Then the Bayesian floor (issue 9): ``bayes_responsibility`` with
@@ -41,8 +42,8 @@ import numpy as np
 from hpsl.psl import (DiscretePSL, FuzzyPSL, bayes_responsibility, bayesian_responsibilities,
                       psle_responsibilities, pslh_responsibilities, recognition_error, template)
 from hpsl.psl.arbitrated import ArbitratedPSL
-from hpsl.psl.recognition import (fuzzy_likelihoods, switch_lags, switching_recognition,
-                                  switching_responsibilities)
+from hpsl.psl.recognition import (fuzzy_likelihoods, predictive_likelihoods, switch_lags,
+                                  switching_recognition, switching_responsibilities)
 
 SKILLS = ("Load", "Corridor", "Unload")
 WINDOWS = (10, 50, 200)
@@ -233,6 +234,10 @@ def main(argv: list[str] | None = None) -> None:
                                        tests))
         add("switch APSL-2", *evaluate([switching_recognition(apsl2, q) for q, _ in tests],
                                        tests))
+        likes = [predictive_likelihoods(apsl2, q, strength=50.0) for q, _ in tests]
+        for stay in (0.99, 0.998):  # the price of a faster switch
+            add(f"switch APSL-2, stay {stay}",
+                *evaluate([switching_responsibilities(lk, stay) for lk in likes], tests))
         libs = list(alone.values())
         for sigma2 in (5.0, 0.5, 0.05):
             for mode in ("mix", "clamp"):

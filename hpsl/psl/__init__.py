@@ -5,22 +5,31 @@
 - :func:`bayes_responsibility` and the recognition tools (SPEC section 4).
 """
 
+from hpsl.psl.arbitrated import ArbitratedPSL
 from hpsl.psl.discrete import DiscreteHypothesis, DiscretePSL, DiscreteTrace
 from hpsl.psl.fuzzy import FuzzyHypothesis, FuzzyPrediction, FuzzyPSL
 from hpsl.psl.recognition import (
     activation_profile,
     bayes_responsibility,
     bayesian_responsibilities,
+    fuzzy_likelihoods,
+    predictive_likelihoods,
     psle_responsibilities,
     pslh_responsibilities,
     recognition_error,
+    switch_lags,
+    switching_recognition,
+    switching_responsibilities,
     template,
 )
+from hpsl.psl.peers import BackoffMarkov
 from hpsl.psl.trace import LearningTrace
 
 __all__ = [
-    "DiscreteHypothesis", "DiscretePSL", "DiscreteTrace",
+    "ArbitratedPSL", "BackoffMarkov", "DiscreteHypothesis", "DiscretePSL", "DiscreteTrace",
     "FuzzyHypothesis", "FuzzyPrediction", "FuzzyPSL", "LearningTrace",
     "activation_profile", "bayes_responsibility", "bayesian_responsibilities",
     "psle_responsibilities", "pslh_responsibilities", "recognition_error", "template",
+    "fuzzy_likelihoods", "predictive_likelihoods", "switch_lags", "switching_recognition",
+    "switching_responsibilities",
 ]
