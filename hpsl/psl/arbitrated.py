@@ -47,9 +47,14 @@ from typing import Any
 
 import numpy as np
 
-from hpsl.psl.discrete import DiscreteTrace, as_demonstrations, as_events
+from hpsl.errors import FileFormatError
+from hpsl.psl._io import load_arrays, save_arrays
+from hpsl.psl.discrete import DiscreteTrace, _decode_event, _encode_event, as_demonstrations, as_events
 
 __all__ = ["ArbitratedPSL"]
+
+_KIND = "ArbitratedPSL"
+_VERSION = 1
 
 
 class _Sentinel:
@@ -338,3 +343,105 @@ class ArbitratedPSL:
         return p
 
 
+
+    # ----------------------------------------------------------------- persistence
+    def save(self, path) -> None:
+        """Save bodies, counts and records to ``path`` (pickle-free ``.npz``, atomic).
+
+        Nodes are written breadth first (a parent before its children), each with its
+        parent's index, its key, its most frequent head, win record and prune count;
+        successor counts as ``(node, event, count)`` rows in insertion order, so
+        that ties break the same way after loading.
+
+        Raises
+        ------
+        TypeError
+            An event is not JSON-representable (see :meth:`DiscretePSL.save`).
+        """
+        table: dict = {}
+        lookup = table.setdefault
+        parent, key, best, record, pruned = [], [], [], [], []
+        c_node, c_event, c_count = [], [], []
+        level = [(-1, k, n) for k, n in self._root.items()]
+        while level:
+            nxt_level = []
+            for par, k, node in level:
+                index = len(parent)
+                parent.append(par)
+                key.append(lookup(k, len(table)))
+                best.append(lookup(node[2], len(table)))
+                record.append(node[4])
+                pruned.append(node[5])
+                for e, c in node[1].items():
+                    c_node.append(index)
+                    c_event.append(lookup(e, len(table)))
+                    c_count.append(c)
+                nxt_level.extend((index, ck, child) for ck, child in node[0].items())
+            level = nxt_level
+        meta = {"eager": self._eager, "max_length": self._max_length, "prune": self._prune,
+                "patience": self._patience, "pruned_total": self._pruned,
+                "events": [_encode_event(e) for e in table]}
+        arrays = {name: np.asarray(v, dtype=np.int64) for name, v in (
+            ("parent", parent), ("key", key), ("best", best), ("record", record),
+            ("pruned", pruned), ("count_node", c_node), ("count_event", c_event),
+            ("count", c_count))}
+        save_arrays(path, _KIND, _VERSION, meta, arrays)
+
+    @classmethod
+    def load(cls, path) -> "ArbitratedPSL":
+        """Load a learner written by :meth:`save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            No such file.
+        FileFormatError
+            Truncated, corrupt, of another kind, or not a consistent library.
+        """
+        meta, arrays = load_arrays(path, _KIND, versions=(_VERSION,))
+        try:
+            learner = cls(meta["eager"], meta["max_length"], meta["prune"], meta["patience"])
+            events = [_decode_event(e) for e in meta["events"]]
+            pruned_total = int(meta["pruned_total"])
+            a = {k: arrays[k] for k in ("parent", "key", "best", "record", "pruned",
+                                        "count_node", "count_event", "count")}
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FileFormatError(f"{path}: incomplete ArbitratedPSL file ({exc!r})") from None
+        for name, arr in a.items():
+            if arr.ndim != 1 or arr.dtype.kind not in "iu":
+                raise FileFormatError(f"{path}: array {name!r} is not a 1-D integer array")
+        n = len(a["parent"])
+        if not (len(a["key"]) == len(a["best"]) == len(a["record"]) == len(a["pruned"]) == n
+                and len(a["count_event"]) == len(a["count"]) == len(a["count_node"])):
+            raise FileFormatError(f"{path}: the node or count arrays differ in length")
+        for name in ("key", "best", "count_event"):
+            if len(a[name]) and (a[name].min() < 0 or a[name].max() >= len(events)):
+                raise FileFormatError(f"{path}: an event index in {name!r} is outside the table")
+        if len(a["count"]) and a["count"].min() < 1:
+            raise FileFormatError(f"{path}: counts must be >= 1")
+        nodes: list[list] = []
+        for i, (par, k, b, r, p) in enumerate(zip(a["parent"].tolist(), a["key"].tolist(),
+                                                  a["best"].tolist(), a["record"].tolist(),
+                                                  a["pruned"].tolist())):
+            if not -1 <= par < i:
+                raise FileFormatError(f"{path}: node {i} has parent {par}, not an earlier node")
+            node = [{}, {}, events[b], 0, r, p]
+            children = learner._root if par < 0 else nodes[par][0]
+            if events[k] in children:
+                raise FileFormatError(f"{path}: node {i} duplicates a key of its parent")
+            children[events[k]] = node
+            nodes.append(node)
+        for i, e, c in zip(a["count_node"].tolist(), a["count_event"].tolist(),
+                           a["count"].tolist()):
+            if not 0 <= i < n:
+                raise FileFormatError(f"{path}: a count refers to node {i} of {n}")
+            nodes[i][1][events[e]] = c
+        for i, node in enumerate(nodes):
+            if node[2] not in node[1]:
+                raise FileFormatError(f"{path}: node {i}'s head was never counted")
+            node[3] = node[1][node[2]]
+            if node[3] < max(node[1].values()):
+                raise FileFormatError(f"{path}: node {i}'s head is not its most frequent")
+        learner._size = n
+        learner._pruned = pruned_total
+        return learner

@@ -139,3 +139,54 @@ def test_arbitrated_refuses_bad_input():
         ArbitratedPSL().learn([1])
     with pytest.raises(ValueError, match="strength"):
         ArbitratedPSL().probability([1], 1, strength=0)
+
+
+def test_arbitrated_save_load_round_trip(tmp_path):
+    seq = noisy_cycles(5000, seed=2) + [("t", 1), None, 2.5, float("inf")]
+    a = ArbitratedPSL()
+    a.learn(seq)
+    path = tmp_path / "arb.npz"
+    a.save(path)
+    b = ArbitratedPSL.load(path)
+    assert len(b) == len(a) and b.longest() == a.longest() and b.pruned == a.pruned
+    more = noisy_cycles(3000, seed=9)
+    assert b.evaluate(more).predictions == a.evaluate(more).predictions
+    ta, tb = a.learn(more), b.learn(more)  # learning goes on identically
+    assert ta.predictions == tb.predictions and np.array_equal(ta.library_size, tb.library_size)
+    assert a.probability([0, 1], 2) == b.probability([0, 1], 2)
+
+
+def test_arbitrated_load_refuses_foreign_and_corrupt_files(tmp_path):
+    from hpsl.errors import FileFormatError
+    d = DiscretePSL()
+    d.learn([1, 2, 3])
+    d.save(tmp_path / "d.npz")
+    with pytest.raises(FileFormatError, match="DiscretePSL"):
+        ArbitratedPSL.load(tmp_path / "d.npz")
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(FileFormatError):
+        ArbitratedPSL.load(tmp_path / "bad.npz")
+    with pytest.raises(TypeError, match="cannot be saved"):
+        a = ArbitratedPSL()
+        a.learn([object(), 1])
+        a.save(tmp_path / "obj.npz")
+    assert not (tmp_path / "obj.npz").exists()
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(parent=[0]), "not an earlier node"),
+    (dict(best=[1]), "never counted"),
+    (dict(count=[0]), ">= 1"),
+    (dict(key=[7]), "outside the table"),
+])
+def test_arbitrated_load_refuses_inconsistent_libraries(tmp_path, change, message):
+    from hpsl.errors import FileFormatError
+    from hpsl.psl._io import save_arrays
+    arrays = dict(parent=[-1], key=[0], best=[0], record=[0], pruned=[0],
+                  count_node=[0], count_event=[0], count=[1])
+    arrays.update(change)
+    meta = dict(eager=8, max_length=None, prune=2, patience=2, pruned_total=0, events=["a", "b"])
+    save_arrays(tmp_path / "x.npz", "ArbitratedPSL", 1, meta,
+                {k: np.asarray(v, dtype=np.int64) for k, v in arrays.items()})
+    with pytest.raises(FileFormatError, match=message):
+        ArbitratedPSL.load(tmp_path / "x.npz")
