@@ -10,12 +10,14 @@ for the long streams), and the ratios of accuracy and speed against the faithful
 Streams: the sine Case 3 of Paper IV (4000 events), the same sine 5 times as long,
 the noisy two-cycle automaton of :func:`hpsl.psl.sequences.noisy_cycles` (20k events;
 its best possible accuracy is known, 97.5 %), and 1M-event versions of the sine and
-of the automaton for growth and speed. pyppmd's bits per symbol are printed when
+of the automaton for growth and speed, and the discretized robot stream of Paper V:
+20 whole load-transport-unload demonstrations of the Khepera-like robot (learned
+with ``learn_many``, accuracy over the last 10). pyppmd's bits per symbol are printed when
 ``pyppmd`` can be imported.
 
 Usage::
 
-    PYTHONPATH=. python benchmarks/bench_discrete_peers.py [--repeats 5] [--no-long]
+    PYTHONPATH=. python benchmarks/bench_discrete_peers.py [--repeats 5] [--no-long] [--no-robot]
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from __future__ import annotations
 import argparse
 import platform
 import time
+
+import numpy as np
 
 from hpsl.psl.arbitrated import ArbitratedPSL
 from hpsl.psl.discrete import DiscretePSL
@@ -49,14 +53,33 @@ def longest(learner) -> str:
 
 
 def measure(make, seq, repeats: int):
+    """One stream (a list of events) or several demonstrations (a list of lists)."""
+    demos = isinstance(seq[0], list)
     best, learner, trace = float("inf"), None, None
     for _ in range(repeats):
         learner = make()
         t0 = time.perf_counter()
-        trace = learner.learn(seq)
+        trace = learner.learn_many(seq) if demos else learner.learn(seq)
         best = min(best, time.perf_counter() - t0)
-    late = trace.errors[len(trace) // 2:]
-    return 1.0 - float(late.mean()), len(learner), longest(learner), (len(seq) - 1) / best
+    if demos:  # the second half of the demonstrations
+        late = np.concatenate([t.errors for t in trace[len(trace) // 2:]])
+        steps = sum(len(d) - 1 for d in seq)
+    else:
+        late = trace.errors[len(trace) // 2:]
+        steps = len(seq) - 1
+    return 1.0 - float(late.mean()), len(learner), longest(learner), steps / best
+
+
+def khepera_runs(n: int = 20, seed: int = 0) -> list[list]:
+    """Discrete runs of ``n`` whole load-transport-unload demonstrations (Paper V's robot)."""
+    from hpsl.robots import KheperaLike
+    from hpsl.teacher import Teacher, corridor_tasks
+    from hpsl.worlds import FakeWorld, corridor
+
+    robot = KheperaLike()
+    teacher = Teacher(FakeWorld(corridor(), robot, seed=seed), seed=seed)
+    return [robot.symbols(d.events)
+            for d in teacher.demonstrations(corridor_tasks()["LoadTransportUnload"], n=n)]
 
 
 def ppmd_bits(seq) -> str:
@@ -64,6 +87,8 @@ def ppmd_bits(seq) -> str:
         import pyppmd
     except ImportError:
         return "pyppmd not installed: skipped"
+    if isinstance(seq[0], list):
+        return "pyppmd: not for symbol tuples"
     data = bytes(int(s) % 256 for s in seq)
     return f"pyppmd (order 6): {8 * len(pyppmd.compress(data, max_order=6)) / len(seq):.3f} bits/symbol"
 
@@ -72,6 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--no-long", action="store_true", help="skip the 1M-event streams")
+    parser.add_argument("--no-robot", action="store_true", help="skip the Khepera stream")
     args = parser.parse_args(argv)
     streams = [
         ("sine Case 3 (4,000)", quantized_sine(), args.repeats),
@@ -79,6 +105,10 @@ def main(argv: list[str] | None = None) -> None:
         (f"noisy cycles (20,000; optimum {noisy_cycles_optimum():.3f})", noisy_cycles(20_000),
          args.repeats),
     ]
+    if not args.no_robot:
+        runs = khepera_runs()
+        streams.append((f"Khepera load-transport-unload, 20 demonstrations "
+                        f"({sum(map(len, runs)):,} symbols)", runs, max(1, args.repeats // 2)))
     if not args.no_long:
         streams += [
             (f"noisy cycles (1M; optimum {noisy_cycles_optimum():.3f})",
