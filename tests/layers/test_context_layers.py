@@ -162,3 +162,65 @@ def test_bad_parameters_are_refused_before_running():
     # over another context layer the floor is not used, so it is not checked there
     Stack([ObservationLayer(ObservationParams(eps=0.5)), BayesianContextLayer(),
            PSLContextLayer(PSLContextParams(floor=0.5), period=5)]).train(rotation_demonstrations())
+
+
+# --------------------------------------------------------------- the clamped context layer
+def test_clamped_layer_publishes_the_commanded_responsibilities():
+    from hpsl.layers import ClampedContextLayer
+
+    layer = ClampedContextLayer(responsibilities={"cw": 3.0, "ccw": 1.0}).connect(MATCH, ABOVE)
+    report = check_contract(layer, match_feed, demonstrations=rotation_demonstrations(), ticks=12)
+    assert report.published == {"context/responsibility": 12}
+    state = layer.new_state()
+    layer.train(state, rotation_demonstrations())
+    out = layer.step(state, 0, match_feed(0))["context/responsibility"]
+    # the evidence (ccw explains the events) is ignored: λ is what was commanded
+    np.testing.assert_allclose(out.lam, [0.25, 0.75])
+    assert out.dominant == "cw"
+    layer.set_responsibilities(state, {"ccw": 1.0})
+    assert layer.step(state, 1, match_feed(1))["context/responsibility"].dominant == "ccw"
+
+
+def test_clamped_layer_refuses_bad_commands():
+    from hpsl.layers import ClampedContextLayer, ClampedParams
+
+    with pytest.raises(ValueError, match="needs responsibilities"):
+        ClampedContextLayer()
+    for bad in ({}, {"cw": -1.0}, {"cw": float("nan")}, {"cw": 0.0}, {"": 1.0}, {"cw": True}):
+        with pytest.raises(ValueError, match="responsibilities"):
+            ClampedParams(responsibilities=bad)
+    layer = ClampedContextLayer(responsibilities={"up": 1.0}).connect(MATCH, None)
+    with pytest.raises(KeyError, match="the clamp names context 'up', unknown here"):
+        layer.train(layer.new_state(), rotation_demonstrations())
+
+
+@pytest.mark.parametrize("strategy", ["contexts", "paper7"])
+def test_clamped_stack_predicts_the_commanded_direction(strategy, tmp_path):
+    """The same library, the same events: what is predicted follows the clamp."""
+    from hpsl.layers import ClampedContextLayer
+
+    demos = rotation_demonstrations()
+    params = ObservationParams(eps=0.5, alpha_hat=0.9, strategy=strategy)
+    events = rotation_events(1, 12)  # the robot is walking counter-clockwise
+    predicted = {}
+    for c in ("ccw", "cw"):
+        stack = Stack([ObservationLayer(params), ClampedContextLayer(responsibilities={c: 1.0})]).train(demos)
+        stack.save(tmp_path / f"{c}.npz")
+        stack = Stack.load(tmp_path / f"{c}.npz")  # registered: saved and loaded like any stack
+        from hpsl.bus import MessageRecorder
+        rec = MessageRecorder()
+        stack.run(Replay(events), 12, sinks=[rec])
+        predicted[c] = np.array([m.event for m in rec["observation/prediction"]])
+    # from tick 1 on (at tick 0 no λ has been published yet, every context weighs the same):
+    np.testing.assert_allclose(predicted["ccw"][1:-1], events[2:], atol=1e-12)  # ccw: the next point ahead
+    back = rotation_events(1, 12, phase=-1)  # cw: the point behind the present one
+    np.testing.assert_allclose(predicted["cw"][1:], back[1:], atol=1e-12)
+
+
+def test_a_tie_is_undecided():
+    from hpsl.layers import UNDECIDED, dominant_context
+
+    assert dominant_context(("a", "b"), [0.5, 0.5]) == UNDECIDED
+    assert dominant_context(("a", "b", "c"), [0.4, 0.4, 0.2]) == UNDECIDED
+    assert dominant_context(("a", "b"), [0.4, 0.6]) == "b"
+    assert dominant_context(("a",), [1.0]) == "a"
