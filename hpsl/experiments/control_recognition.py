@@ -150,6 +150,7 @@ def summarise(case: Case, records: list[dict[str, Any]]) -> dict[str, Any]:
             "fail": outcomes["fail"], "goal": sum(r["goal_reached"] for r in records),
             "stopped": sum(r["stopped_at_goal"] for r in records),
             "bumps": float(np.mean([r["bumps"] for r in records])),
+            "bumped_runs": sum(r["bumps"] > 0 for r in records),
             "coverage": float(np.mean([r["coverage"] for r in records])),
             "goal_tick_median": float(np.median(ticks)) if ticks else None}
 
@@ -233,19 +234,21 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     folder.write_config(config)
     folder.write_trials(records)
     header = ["case", "trained on", "start", "runs", "reached TV", "reached kitchen", "fail",
-              "reached goal", "stopped at goal", "bumps/run", "goal tick (median)", "paper TV/kitchen/fail"]
+              "reached goal", "stopped at goal", "bumps/run (runs with any)", "goal tick (median)", "paper TV/kitchen/fail"]
     table_rows = []
     for c, row in zip(all_cases, rows):
         median = "-" if row["goal_tick_median"] is None else f"{row['goal_tick_median']:.0f}"
         table_rows.append([c.name, c.label, c.start, row["runs"], row["TV"], row["kitchen"], row["fail"],
-                           row["goal"], row["stopped"], f"{row['bumps']:.1f}", median, c.paper or "-"])
+                           row["goal"], row["stopped"], f"{row['bumps']:.1f} ({row['bumped_runs']})", median, c.paper or "-"])
     notes = [f"{runs} runs per case, {'DART' if sim == 'dart' else 'fake world'}, "
              f"{demos_per_behavior} demonstrations per behavior, seed {seed}; ticks per run "
              + ", ".join(f"{k} {v}" for k, v in ticks.items()) + " (20 Hz).",
              "reached TV / kitchen: the first of areas 1 and 2 the robot arrived at (fail: neither); "
              "the paper's 2(12) is kitchen the demonstrated way (12 any way).",
              "reached goal: the case's goal the demonstrated way (TV; kitchen without passing 8; "
-             "Serve's lap 2 -> 8 -> 2); stopped: in the goal at the end, < 0.1 m moved over the last 40 ticks."]
+             "Serve's lap 2 -> 8 -> 2); stopped: in the goal at the end, < 0.1 m moved over the last 40 ticks.",
+             "bumps: ticks in contact with a wall or furniture (a robot stuck against one for the rest "
+             "of the run scores about a thousand)."]
     if any(c.contexts == "clamped" for c in all_cases):
         notes.append("C1, C2 (not in the paper): all four behaviors as contexts, the context layer "
                      "clamped to one behavior, from area 6.")

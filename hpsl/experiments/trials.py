@@ -30,6 +30,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import attrs
 import numpy as np
 
+from hpsl.layers.messages import UNDECIDED
+
 __all__ = [
     "Goal", "Trial", "UNDECIDED", "STOP_WINDOW", "STOP_DISTANCE", "run_trial", "run_trials",
     "demonstrate", "draw_starts", "make_world", "judge", "context_segments", "ENGINES",
@@ -43,8 +45,8 @@ SIMS = ("dart", "fake")
 #: ``STOP_DISTANCE`` m (path length, so pacing to and fro does not count as standing).
 STOP_WINDOW = 40
 STOP_DISTANCE = 0.1
-#: The dominant context of a tick whose top two responsibilities are this close.
-UNDECIDED = "undecided"
+#: The dominant context of a tick whose top two responsibilities are this close
+#: (:func:`hpsl.layers.messages.dominant_context`, as ``RunResult.dominant``).
 UNDECIDED_MARGIN = 1e-6
 #: Arrivals count once the robot has been this far (m) from its start position, so
 #: wobbling over the edge of the start region is not an arrival.
@@ -190,18 +192,15 @@ def context_segments(responsibility: np.ndarray, contexts: Sequence[str]) -> lis
     """The dominant context per tick as run-length segments ``[name, first_tick, length]``.
 
     A tick whose two largest responsibilities lie within 1e-6 of each other is
-    ``"undecided"`` (at the start of a run every context has 1/K).
+    ``"undecided"`` (at the start of a run every context has 1/K), as in
+    :func:`hpsl.layers.messages.dominant_context`.
     """
+    from hpsl.layers.messages import dominant_context
+
     lam = np.asarray(responsibility, dtype=float)
     if lam.ndim != 2 or lam.shape[1] != len(contexts):
         raise ValueError(f"responsibility {lam.shape} does not fit {len(contexts)} contexts")
-    if lam.shape[1] == 1:
-        names = [contexts[0]] * lam.shape[0]
-    else:
-        top = np.sort(lam, axis=1)
-        best = np.argmax(lam, axis=1)
-        names = [UNDECIDED if top[t, -1] - top[t, -2] <= UNDECIDED_MARGIN else contexts[best[t]]
-                 for t in range(lam.shape[0])]
+    names = [dominant_context(contexts, row, UNDECIDED_MARGIN) for row in lam]
     segments: list[list[Any]] = []
     for t, name in enumerate(names):
         if segments and segments[-1][0] == name:
@@ -266,7 +265,8 @@ def run_trial(trial: Trial, sinks: Sequence[Any] = (), result: list | None = Non
     The record holds the trial's own fields (``case``, ``stack`` as the file's name,
     ``sim``, ``start``, ``start_pose``, ``seed``, ``ticks``, ``goal``) and what happened:
     ``regions`` (each region entered, with its first tick; the start region at tick 0),
-    ``arrivals`` (every entry into a region after tick 0, in order), ``end_region``,
+    ``arrivals`` (every entry into a region, in order, once the robot has been 1 m from
+    its start; see :class:`Goal`), ``end_region``,
     ``goal_reached`` / ``goal_tick`` (see :class:`Goal`), ``stopped_at_goal`` (the goal
     was reached, the robot is in the goal region at the last tick and moved less than
     0.1 m along its path over the last 40 ticks), ``bumps``, ``coverage`` (share of
@@ -323,21 +323,24 @@ def _areas(description: Any, region: Any) -> list[Any]:
 
 
 def draw_starts(description: Any, region: Any, n: int, seed: int, *, heading: float | None = None,
-                jitter: float = 0.3, radius: float = 0.3, height: float = 1.0,
+                jitter: float = 0.3, radius: float = 0.3, height: float = 1.0, clearance: float = 0.1,
                 exclude: Sequence[str] = ()) -> list[tuple[float, float, float]]:
     """``n`` start poses drawn uniformly in the free part of ``region``.
 
     ``region`` is a region name of the world, a :class:`~hpsl.worlds.description.Region`,
     or a sequence of those (drawn uniformly over their union, by area). A point is
-    free when a disc of ``radius`` (the robot's; default the Kompai-like 0.3 m) there
-    overlaps no wall or furniture up to ``height``, and it lies in none of the regions
-    ``exclude``. The heading is uniform in (-pi, pi], or ``heading`` with Gaussian
+    free when a disc of ``radius + clearance`` (the robot's radius, default the
+    Kompai-like 0.3 m, and 0.1 m to spare: a robot placed touching a wall turns into it
+    and stays stuck) there overlaps no wall or furniture up to ``height``, and it lies
+    in none of the regions ``exclude``. The heading is uniform in (-pi, pi], or ``heading`` with Gaussian
     ``jitter`` (rad) when given. Same seed, same poses.
     """
     from hpsl.worlds.geometry import BoxSet, disc_overlaps
 
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"n must be a positive int, got {n!r}")
+    if not (radius > 0 and clearance >= 0):
+        raise ValueError(f"radius must be > 0 and clearance >= 0, got {radius!r}, {clearance!r}")
     areas = _areas(description, region)
     avoid = [description.region(e) for e in exclude]
     sizes = np.array([(a.max[0] - a.min[0]) * (a.max[1] - a.min[1]) for a in areas])
@@ -352,7 +355,7 @@ def draw_starts(description: Any, region: Any, n: int, seed: int, *, heading: fl
         area = areas[int(rng.choice(len(areas), p=sizes / sizes.sum()))] if len(areas) > 1 else areas[0]
         x, y = rng.uniform(area.min, area.max)
         yaw = rng.uniform(-math.pi, math.pi) if heading is None else heading + rng.normal(0.0, jitter)
-        if disc_overlaps(boxes, (x, y), radius, 0.0, height):
+        if disc_overlaps(boxes, (x, y), radius + clearance, 0.0, height):
             continue
         if any(a.contains(x, y) for a in avoid):
             continue

@@ -64,7 +64,7 @@ def test_draw_starts_are_free_inside_seeded_and_respect_exclude(flat):
     boxes = BoxSet.of(flat.boxes)
     region = flat.region("3")
     for x, y, yaw in a:
-        assert region.contains(x, y) and not disc_overlaps(boxes, (x, y), 0.3, 0.0, 1.0)
+        assert region.contains(x, y) and not disc_overlaps(boxes, (x, y), 0.4, 0.0, 1.0)
         assert abs(yaw + math.pi / 2) < 1.0
     whole = flat.region("5")
     b = draw_starts(flat, [whole, "6"], 30, seed=1, exclude=("6",))
