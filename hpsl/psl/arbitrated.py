@@ -49,7 +49,8 @@ import numpy as np
 
 from hpsl.errors import FileFormatError
 from hpsl.psl._io import load_arrays, save_arrays
-from hpsl.psl.discrete import DiscreteTrace, _decode_event, _encode_event, as_demonstrations, as_events
+from hpsl.psl.discrete import (DiscreteTrace, _decode_event, _encode_event, as_demonstrations,
+                               as_events)
 
 __all__ = ["ArbitratedPSL"]
 
@@ -78,10 +79,10 @@ def _positive_int(name: str, value, allow_none: bool = False, allow_zero: bool =
     if value is None and allow_none:
         return None
     low = 0 if allow_zero else 1
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise ValueError(f"{name} must be an int >= {low}{' or None' if allow_none else ''}, "
                          f"got {value!r}")
-    return value
+    return int(value)
 
 
 class ArbitratedPSL:
@@ -90,12 +91,14 @@ class ArbitratedPSL:
     Parameters
     ----------
     eager
-        Bodies of up to this many events are stored the first time they occur
-        (0: none; the learner then grows every body on failure, as faithful PSL).
+        Bodies of up to this many events are stored the first time they occur.
+        Bodies of one event always are (PSL's step 2), so 0 and 1 both mean that
+        every longer body grows on failure, as in faithful PSL.
     max_length
         Longest body grown on failure (``None``: no limit but the history).
     prune
-        A grown body whose win record reaches ``-prune`` is removed (>= 1).
+        A grown body whose win record falls ``prune`` below its start (-1) is
+        removed with its subtree (>= 1).
     patience
         After this many of its grown children were pruned, a body grows no more (>= 1).
 
