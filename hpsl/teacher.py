@@ -481,7 +481,7 @@ def apartment_behaviors() -> dict[str, Behavior]:
     """
     half_pi = math.pi / 2
     return {
-        "ToTV": Behavior("ToTV", [GoTo("1", "ToTV", heading=half_pi), Wait(1.0, "ToTV")],
+        "ToTV": Behavior("ToTV", [GoTo("1", "ToTV"), Wait(1.0, "ToTV")],
                          starts=("2", "4", "5", "6")),
         "Wake": Behavior("Wake", [GoTo("6", "Wake", tolerance=0.3), GoTo("5", "Wake")],
                          starts=("3",)),

@@ -31,8 +31,10 @@ def test_to_tv_demonstration_reaches_the_tv(flat):
     assert demo.label == "ToTV" and demo.rate == 20.0 and demo.layout == flat.layout
     assert demo.step_labels == ("ToTV",) * len(demo)
     assert flat.description.region("1").contains(*flat.pose[:2])
-    assert abs(flat.pose[2] - math.pi / 2) < 0.15  # facing the TV
     np.testing.assert_array_equal(demo.events[0, :2], [0.0, 0.0])
+    # it ends standing still for a second at the TV: stopping at the goal is demonstrated
+    np.testing.assert_array_equal(demo.events[-20:, :2], 0.0)
+    assert np.ptp(teacher.last_poses[-20:], axis=0).max() < 1e-9
     assert teacher.last_poses.shape == (len(demo), 3)
     assert 5.0 < demo.duration < 60.0
 

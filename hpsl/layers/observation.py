@@ -100,7 +100,10 @@ class ObservationParams:
         the action changes or the observation leaves the last kept event's cone, plus
         the demonstration's final stop (:func:`hpsl.demos.events_on_change` with
         ``keep_last=True``). The stack still runs at the recorded rate either way; the
-        demonstrations need a ``layout`` for ``"change"``.
+        demonstrations need a ``layout`` for ``"change"``. The same rule keeps the run's
+        history: a tick whose event is no change replaces the newest history entry
+        instead of pushing the older ones back, so that hypotheses learned over
+        on-change sequences meet on-change sequences when the stack runs.
     start_marker
         Put a marker event (``START_MARKER · eps`` in every dimension, far from any real
         event) before every demonstration and at the start of every run, so that
@@ -320,10 +323,15 @@ class ObservationState(LayerState):
         self.backend = _FuzzyBackend(params) if params.learner == "fuzzy" else _DiscreteBackend(params)
         self.history_limit = params.history
         self.start_marker = params.start_marker
+        # timing="change": (number of action dimensions, cone half-widths) of the change rule
+        self.change_rule: tuple[int, np.ndarray] | None = None
         self._clear_running()
 
     def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         meta, arrays = self.backend.learned()
+        if self.change_rule is not None:
+            meta = {**meta, "change_n_action": self.change_rule[0]}
+            arrays = {**arrays, "change_eps": self.change_rule[1]}
         return {"learner": self.learner, **meta}, arrays
 
     def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
@@ -331,7 +339,21 @@ class ObservationState(LayerState):
             raise ValueError(f"the saved observation layer used the {meta.get('learner')!r} learner, "
                              f"this one is {self.learner!r}")
         self.backend.restore(meta, arrays)
+        if "change_eps" in arrays:
+            self.change_rule = (int(meta["change_n_action"]), np.asarray(arrays["change_eps"], dtype=float))
         super().restore(meta, arrays)
+
+    def push(self, event: np.ndarray) -> None:
+        """Add the tick's event to the history (under the change rule: only a change is a new entry)."""
+        rule, kept = self.change_rule, self.kept
+        if rule is not None and kept is not None and self.history:
+            n_action, eps = rule
+            if np.array_equal(event[:n_action], kept[:n_action]) and \
+                    not np.any(np.abs(event[n_action:] - kept[n_action:]) > eps[n_action:]):
+                self.history[-1] = event  # no change: the newest entry is the present event
+                return
+        self.history.append(event)
+        self.kept = event
 
     def _clear_running(self) -> None:
         self.history: deque[np.ndarray] = deque(maxlen=max(2, self._history_len()) if self.start_marker
@@ -340,6 +362,7 @@ class ObservationState(LayerState):
             self.history.append(START_MARKER * self.backend.eps)
         self.last_members: dict[str, Any] = {}
         self.last_event: np.ndarray | None = None
+        self.kept: np.ndarray | None = None  # the last event that was a change
 
     def _history_len(self) -> int:
         if self.history_limit is not None:
@@ -351,6 +374,7 @@ class ObservationState(LayerState):
             "learner": self.backend.snapshot(),
             "history": tuple(e.copy() for e in self.history),
             "last_event": None if self.last_event is None else self.last_event.copy(),
+            "kept": None if self.kept is None else self.kept.copy(),
             "last_contexts": tuple(sorted(self.last_members)),
         }
 
@@ -424,6 +448,8 @@ class ObservationLayer(LayerBase):
             raise ValueError(f"{self.name!r}: train needs at least one demonstration")
         if self.params.timing == "change":
             demonstrations = [_on_change(d, i) for i, d in enumerate(demonstrations)]
+            layout = demonstrations[0].layout
+            state.change_rule = (int(layout.n_action), np.asarray(layout.eps, dtype=float))
         if self.params.start_marker:
             eps = np.asarray(_resolve_eps(self.params, demonstrations), dtype=float)
             demonstrations = [_Marked(d.label, np.vstack([START_MARKER * np.broadcast_to(eps, e.shape[1:]), e]),
@@ -454,7 +480,7 @@ class ObservationLayer(LayerBase):
         error = None
         if state.last_event is not None:
             error = float(np.max(np.abs(event - state.last_event) / state.backend.eps))
-        state.history.append(event)
+        state.push(event)
         predicted, trust, hypothesis, members = state.backend.predict(np.asarray(state.history), lam)
         state.last_members = members
         state.last_event = None if predicted is None else np.asarray(predicted, dtype=float)

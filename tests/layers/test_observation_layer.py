@@ -135,3 +135,64 @@ def test_bad_parameters_are_refused_when_the_record_is_made(bad, text):
     with pytest.raises(ValueError, match=text):
         ObservationParams(eps=0.3, **bad)
     assert ObservationParams.controller(eps=0.3).conjunction == "mean"  # the preset stays valid
+
+
+# --------------------------------------------------------------- event timing and the start marker
+def stop_and_go():
+    """A 'behavior' (v, y) that starts stopped at y = 0, drives to y = 3 and stops there for a while;
+    a second one starts at y = 3 (where the first ends) and drives back."""
+    from hpsl.robots import EventLayout
+    from hpsl.testing import ScriptedDemonstration
+
+    layout = EventLayout(names=("v", "y"), units=("m/s", "m"), n_action=1, eps=(0.5, 0.5))
+    there = [[0.0, 0.0]] + [[1.0, float(y)] for y in (1, 2, 3)] + [[0.0, 3.0]] * 6
+    back = [[0.0, 3.0]] + [[-1.0, float(y)] for y in (2, 1, 0)] + [[0.0, 0.0]] * 6
+    return [ScriptedDemonstration("there", np.array(there), layout, 20.0),
+            ScriptedDemonstration("back", np.array(back), layout, 20.0)]
+
+
+def test_change_timing_learns_and_keeps_history_on_change():
+    demos = stop_and_go()
+    obs = ObservationLayer(ObservationParams(alpha_hat=0.9, timing="change", history=4)).connect(
+        Topic("robot/event", RobotEvent), None)
+    state = obs.new_state()
+    obs.train(state, demos)
+    # the six repeated stops shrank to the first and the last: (0,3) => (0,3) is learned once
+    heads = [(tuple(h.body[-1]), tuple(h.head)) for h in state.backend.psl.hypotheses]
+    assert heads.count(((0.0, 3.0), (0.0, 3.0))) == 1
+    state.reset()
+    for tick, e in enumerate([[1.0, 1.0], [1.0, 1.1], [1.0, 1.2], [1.0, 2.0]]):
+        obs.step(state, tick, {"robot/event": RobotEvent(tick=tick, source="robot", event=e, time=0.0)})
+    # (1, 1.1) and (1, 1.2) lie within the cone of (1, 1) with the same action: each replaced the
+    # newest entry; (1, 2) left the cone and is a new one
+    assert [list(x) for x in state.history] == [[1.0, 1.2], [1.0, 2.0]]
+
+
+@pytest.mark.parametrize("marker", [True, False])
+def test_start_marker_tells_a_start_from_an_end(marker):
+    """'lap' starts stopped at y = 3, drives down to 0 and back, and ends stopped at y = 3 (as Serve
+    starts and ends in the kitchen): only the marker before a run's first event tells it to go."""
+    from hpsl.testing import ScriptedDemonstration
+
+    layout = stop_and_go()[0].layout
+    lap = [[0.0, 3.0]] + [[-1.0, float(y)] for y in (2, 1, 0)] + [[1.0, float(y)] for y in (1, 2, 3)] \
+        + [[0.0, 3.0]] * 4
+    demos = [ScriptedDemonstration("lap", np.array(lap), layout, 20.0)] * 3
+    params = ObservationParams(alpha_hat=0.9, timing="change", strategy="contexts", saturation=0.9,
+                               start_marker=marker)
+    obs = ObservationLayer(params).connect(Topic("robot/event", RobotEvent), None)
+    state = obs.new_state()
+    obs.train(state, demos)
+
+    def drive(events):
+        state.reset()
+        for tick, e in enumerate(events):
+            out = obs.step(state, tick, {"robot/event": RobotEvent(tick=tick, source="robot", event=e, time=0.0)})
+        return out["observation/prediction"].event[0]
+
+    if marker:
+        assert np.all(state.history[0] == -10.0 * 0.5)  # the marker opens every run's history
+    start = drive([[0.0, 3.0]])
+    end = drive(lap[:8])  # back at y = 3 after the lap, stopped
+    assert end == 0.0  # stays stopped at its goal
+    assert bool(start == -1.0) is marker  # without the marker the start looks like the end: no go
