@@ -43,9 +43,11 @@ def main() -> None:
     behaviors = apartment_behaviors()
     if args.behaviors == "ToTV":
         behaviors = {"ToTV": behaviors["ToTV"]}
+    load = os.getloadavg()[0]
     print(f"bench_trials: {args.trials} trials x {args.ticks} ticks ({args.sim}), stack trained on "
           f"{', '.join(behaviors)}; {platform.machine()}, {os.cpu_count()} cores, Python "
-          f"{platform.python_version()}")
+          f"{platform.python_version()}; load average {load:.2f} at the start"
+          + (" (not idle: other processes share the cores, the ratio understates)" if load > 0.5 else ""))
     t0 = time.perf_counter()
     demos = demonstrate(behaviors, 10, seed=0, sim=args.sim, workers=1, progress=None)
     stack = apartment_stack().train(demos)
