@@ -58,11 +58,24 @@ class ContextParams:
         Smallest share any context keeps, so that it can recover.
     top_down
         Smallest share of the prior kept by the context the layer above predicts next.
+    stay
+        ``None`` (Paper VII): the floor keeps every context able to recover. A
+        probability in (0, 1): a switching prior instead of the floor (an HMM forward
+        step, :func:`hpsl.psl.switching_responsibilities`): before each update a context
+        keeps its share with probability ``stay`` and hands ``1 - stay`` to the others,
+        so a losing context sits at a level set by the evidence against it.
     """
 
     sigma2: float = attrs.field(default=5.0, validator=_positive)
     floor: float = attrs.field(default=1e-3, validator=_unit("floor"))
     top_down: float = attrs.field(default=0.1, validator=_unit("top_down"))
+    stay: float | None = attrs.field(default=None)
+
+    @stay.validator
+    def _check_stay(self, _a: Any, value: Any) -> None:
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or not 0.0 < value < 1.0):
+            raise ValueError(f"stay must be None or a probability in (0, 1), got {value!r}")
 
 
 class ContextState(LayerState):
@@ -254,9 +267,13 @@ class ContextLayerBase(LayerBase):
             dominant=dominant, predicted_next=predicted_next)}
 
     def _bayes(self, state: ContextState, prior: np.ndarray, msg: ContextMatch) -> np.ndarray:
-        from hpsl.psl import bayes_responsibility
+        from hpsl.psl import bayes_responsibility, switching_responsibilities
 
         match = self._aligned(state, msg.contexts, msg.match, f"the match on {self.below.name!r}")
+        stay = getattr(self.params, "stay", None)
+        if stay is not None:
+            like = np.exp(-(1.0 - np.clip(match, 0.0, 1.0)) ** 2 / (2.0 * self.params.sigma2))
+            return switching_responsibilities(like[None, :], stay=stay, prior=prior)[0]
         return bayes_responsibility(prior, match, sigma2=self.params.sigma2, floor=self.params.floor)
 
     def _check_ready(self, state: ContextState) -> None:

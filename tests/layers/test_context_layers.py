@@ -224,3 +224,23 @@ def test_a_tie_is_undecided():
     assert dominant_context(("a", "b", "c"), [0.4, 0.4, 0.2]) == UNDECIDED
     assert dominant_context(("a", "b"), [0.4, 0.6]) == "b"
     assert dominant_context(("a",), [1.0]) == "a"
+
+
+def test_switching_prior_instead_of_the_floor():
+    from hpsl.psl import switching_responsibilities
+
+    params = ContextParams(sigma2=0.5, stay=0.99)
+    layer = BayesianContextLayer(params).connect(MATCH, None)
+    state = layer.new_state()
+    layer.train(state, rotation_demonstrations())
+    lams = []
+    for tick in range(30):
+        m = match_feed(tick)["observation/match"]
+        lams.append(layer.step(state, tick, {"observation/match": m})["context/responsibility"].lam)
+    like = np.exp(-(1.0 - np.array([[1.0, 0.0]] * 10 + [[0.0, 1.0]] * 20)) ** 2 / (2 * 0.5))
+    np.testing.assert_allclose(lams, switching_responsibilities(like, stay=0.99), rtol=1e-12)
+    # the losing context sits where the evidence puts it, far below the floor's ~10x floor level
+    assert lams[9][1] < 0.02 and lams[-1][0] < 0.02
+    for bad in (0.0, 1.0, 1.5, True):
+        with pytest.raises(ValueError, match="stay must be"):
+            ContextParams(stay=bad)
