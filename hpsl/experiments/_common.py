@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
+
+import attrs
 
 from hpsl.experiments.report import RunFolder, plot_responsibility
 from hpsl.experiments.trials import Trial, run_trial
@@ -30,6 +33,58 @@ def relabel(demos: Sequence[Any], label: str) -> list[Any]:
     import attrs
 
     return [attrs.evolve(d, label=label, step_labels=None) for d in demos]
+
+
+@attrs.frozen
+class StackJob:
+    """One stack to train in a worker: ``module:function(**kwargs)`` builds it untrained; it
+    learns the demonstrations of ``demonstrations`` (a file) labelled one of ``labels``
+    (relabelled ``relabel`` when given) and is saved to ``path``."""
+
+    builder: str
+    kwargs: dict
+    demonstrations: str
+    labels: tuple
+    path: str
+    relabel: str | None = None
+
+
+_DEMOS: dict[str, Any] = {}
+
+
+def _train_task(job: StackJob) -> dict[str, Any]:
+    from hpsl.demos import load_demonstrations
+
+    key = str(Path(job.demonstrations).resolve())
+    if key not in _DEMOS:
+        _DEMOS.clear()  # one experiment's demonstrations at a time
+        _DEMOS[key] = load_demonstrations(key)
+    chosen = [d for d in _DEMOS[key] if d.label in job.labels]
+    if job.relabel is not None:
+        chosen = relabel(chosen, job.relabel)
+    module, function = job.builder.split(":")
+    stack = getattr(importlib.import_module(module), function)(**job.kwargs)
+    t0 = time.perf_counter()
+    info = train_and_save(stack, chosen, Path(job.path))
+    return {**info, "seconds": time.perf_counter() - t0}
+
+
+def train_stacks(jobs: Sequence[StackJob], *, workers: int | None, engine: str,
+                 echo: Printer) -> list[dict[str, Any]]:
+    """Train and save the stacks of ``jobs`` over the workers; what each learned, in order."""
+    from hpsl.experiments.trials import map_tasks
+
+    # the big ones first, so that no worker starts a long training last
+    order = sorted(range(len(jobs)), key=lambda i: -len(jobs[i].labels))
+    done = map_tasks(_train_task, [jobs[i] for i in order], what="stacks", workers=workers, engine=engine,
+                     progress=None)
+    infos: list[dict[str, Any]] = [{} for _ in jobs]
+    for i, info in zip(order, done):
+        infos[i] = info
+    for job, info in zip(jobs, infos):
+        echo(f"  {Path(job.path).stem}: {info['demonstrations']} demonstrations, contexts "
+             f"{', '.join(info['labels'])}, library {info['library_size']} ({info['seconds']:.1f} s)")
+    return [{k: v for k, v in info.items() if k != "seconds"} for info in infos]
 
 
 def train_and_save(stack: Any, demos: Sequence[Any], path: Path) -> dict[str, Any]:

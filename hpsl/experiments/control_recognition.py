@@ -31,7 +31,8 @@ import attrs
 import numpy as np
 
 from hpsl.experiments import report
-from hpsl.experiments._common import phase, relabel, rerun_representative, train_and_save
+from hpsl.demos import save_demonstrations
+from hpsl.experiments._common import StackJob, phase, rerun_representative, train_stacks
 from hpsl.experiments.report import RunFolder, markdown_table
 from hpsl.experiments.trials import Goal, Trial, demonstrate, draw_starts, run_trials
 
@@ -114,20 +115,21 @@ def cases() -> tuple[Case, ...]:
     return PAPER_CASES + (CLAMPED_CASES if clamped_available() else ())
 
 
-def _stack(case: Case, seed: int) -> Any:
+def case_stack(contexts: str, clamp: str | None, seed: int) -> Any:
+    """The untrained stack of a case: ``apartment_stack``, with the context layer clamped to
+    ``clamp`` for the clamped cases."""
     from hpsl.experiments import apartment_stack
 
-    if case.contexts == "clamped":
+    if contexts == "clamped":
         from hpsl.layers import ClampedContextLayer
 
-        return apartment_stack(seed=seed, context=ClampedContextLayer(responsibilities={case.clamp: 1.0}))
+        return apartment_stack(seed=seed, context=ClampedContextLayer(responsibilities={clamp: 1.0}))
     return apartment_stack(seed=seed)
 
 
-def _training_set(case: Case, demos: list[Any]) -> list[Any]:
-    chosen = [d for d in demos if d.label in case.training]
-    return relabel(chosen, "+".join(case.training) if len(case.training) < 4 else "all") \
-        if case.contexts == "one" else chosen
+def _one_label(case: Case) -> str:
+    """The one context's name when a case merges its training set: "ToTV+Wake", "all"."""
+    return "+".join(case.training) if len(case.training) < 4 else "all"
 
 
 def _seed(seed: int, *key: int) -> int:
@@ -197,18 +199,16 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     with phase(folder, "demonstrations", echo):
         demos = demonstrate(behaviors, demos_per_behavior, seed=seed, sim=sim, world=world,
                             workers=workers, engine=engine, progress=echo)
-    stacks: dict[str, dict[str, Any]] = {}
+    demo_file = save_demonstrations(folder.file("demonstrations.npz"), demos)
+    jobs: dict[str, StackJob] = {}
+    for case in all_cases:
+        if case.stack_name not in jobs:
+            jobs[case.stack_name] = StackJob(
+                f"{__name__}:case_stack", {"contexts": case.contexts, "clamp": case.clamp, "seed": seed},
+                str(demo_file), case.training, str(folder.file(f"stacks/{case.stack_name}.npz")),
+                relabel=_one_label(case) if case.contexts == "one" else None)
     with phase(folder, "training", echo):
-        for case in all_cases:
-            if case.stack_name in stacks:
-                continue
-            path = folder.file(f"stacks/{case.stack_name}.npz")
-            t0 = time.perf_counter()
-            stacks[case.stack_name] = train_and_save(_stack(case, seed), _training_set(case, demos), path)
-            info = stacks[case.stack_name]
-            echo(f"  {case.stack_name}: {info['demonstrations']} demonstrations, contexts "
-                 f"{', '.join(info['labels'])}, library {info['library_size']} "
-                 f"({time.perf_counter() - t0:.1f} s)")
+        stacks = dict(zip(jobs, train_stacks(list(jobs.values()), workers=workers, engine=engine, echo=echo)))
 
     trials: list[Trial] = []
     for ci, case in enumerate(all_cases):

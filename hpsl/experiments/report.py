@@ -7,6 +7,7 @@ Layout of one run folder (see ``docs/experiments.md``)::
     table.md       the result table, beside the papers' numbers (same seed: same file)
     run.json       how this run went: workers, engine, wall times (differs run to run)
     stacks/        the trained stacks the trials loaded (Stack.save, .npz, no pickle)
+    demonstrations.npz   the teacher's demonstrations, where the experiment has them
     *.png          figures (needs the extra hpsl[plots])
     *.rrd          rerun recordings of a few representative trials
 

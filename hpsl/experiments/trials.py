@@ -34,7 +34,7 @@ from hpsl.layers.messages import UNDECIDED
 
 __all__ = [
     "Goal", "Trial", "UNDECIDED", "STOP_WINDOW", "STOP_DISTANCE", "run_trial", "run_trials",
-    "demonstrate", "draw_starts", "make_world", "judge", "context_segments", "ENGINES",
+    "demonstrate", "draw_starts", "make_world", "judge", "context_segments", "map_tasks", "ENGINES",
 ]
 
 Printer = Callable[[str], None]
@@ -410,6 +410,21 @@ class _Progress:
         if self.echo is not None and (self.done % self.every == 0 or self.done == self.total):
             self.echo(f"  {self.what} {self.done}/{self.total} done ({time.perf_counter() - self.t0:.1f} s)")
             sys.stdout.flush()
+
+
+def map_tasks(fn: Callable[[Any], Any], items: Sequence[Any], *, what: str = "tasks",
+              executor: Executor | None = None, workers: int | None = None, engine: str = "process",
+              progress: Printer | None = print, every: int | None = None) -> list:
+    """``[fn(x) for x in items]`` over an executor, a process pool or Ray, in order.
+
+    ``fn`` must be a module-level function (it is sent to the workers by name);
+    ``what`` names the tasks in the progress lines.
+    """
+    items = list(items)
+    if not items:
+        return []
+    return _map(fn, items, executor=executor, workers=workers, engine=engine,
+                progress=_Progress(what, len(items), progress, every))
 
 
 def _map(fn: Callable[[Any], Any], items: list, *, executor: Executor | None, workers: int | None,

@@ -56,6 +56,10 @@ def test_control_recognition_quick(tmp_path):
     assert "| 6    | all, one context" in table and "5/2(12)/3" in table
     assert any(line.startswith("# Paper VII table 1") for line in lines)  # the table is printed too
     assert (tmp_path / "stacks" / "serve-one.npz").is_file()
+    from hpsl.demos import load_demonstrations
+
+    assert [d.label for d in load_demonstrations(tmp_path / "demonstrations.npz")] == \
+        ["ToTV", "Wake", "ToKitchen", "Serve"]
     run = json.loads((tmp_path / "run.json").read_text())
     assert set(run["phases"]) == {"demonstrations", "training", "trials", "figures and recordings"}
     pytest.importorskip("rerun")

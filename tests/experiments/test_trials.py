@@ -146,3 +146,31 @@ def test_parallel_demonstrations_are_the_serial_ones():
     for a, b, c in zip(one, two, serial):
         assert np.array_equal(a.events, b.events) and np.array_equal(a.events, c.events)
         assert a.step_labels == c.step_labels
+
+
+def test_stacks_trained_in_workers_are_the_ones_trained_here(tmp_path):
+    from hpsl.demos import save_demonstrations
+    from hpsl.experiments._common import StackJob, train_stacks
+    from hpsl.stack import Stack
+    from hpsl.teacher import apartment_behaviors
+
+    behaviors = {k: v for k, v in apartment_behaviors().items() if k in ("ToTV", "Wake")}
+    demo_file = save_demonstrations(tmp_path / "demos.npz", demonstrate(behaviors, 1, seed=0, sim="fake",
+                                                                         workers=1, progress=None))
+    builder = "hpsl.experiments.control_recognition:case_stack"
+    infos = {}
+    for workers in (1, 2):
+        jobs = [StackJob(builder, {"contexts": "one", "clamp": None, "seed": 0}, str(demo_file), ("ToTV", "Wake"),
+                         str(tmp_path / f"w{workers}" / "merged.npz"), relabel="ToTV+Wake"),
+                StackJob(builder, {"contexts": "separate", "clamp": None, "seed": 0}, str(demo_file),
+                         ("ToTV", "Wake"), str(tmp_path / f"w{workers}" / "separate.npz"))]
+        (tmp_path / f"w{workers}").mkdir()
+        infos[workers] = train_stacks(jobs, workers=workers, engine="process", echo=lambda s: None)
+    assert infos[1] == infos[2]
+    assert infos[1][0]["labels"] == ["ToTV+Wake"] and infos[1][1]["labels"] == ["ToTV", "Wake"]
+    for name in ("merged", "separate"):
+        a, b = Stack.load(tmp_path / "w1" / f"{name}.npz"), Stack.load(tmp_path / "w2" / f"{name}.npz")
+        assert a.snapshot().keys() == b.snapshot().keys()
+        la, lb = a.state("observation").learned(), b.state("observation").learned()
+        assert la[0] == lb[0] and la[1].keys() == lb[1].keys()
+        assert all(np.array_equal(la[1][k], lb[1][k]) for k in la[1])
