@@ -16,6 +16,7 @@ demonstration index), each seeded from the experiment's seed exactly as
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import math
@@ -467,24 +468,20 @@ def _map_ray(fn: Callable[[Any], Any], items: list, workers: int, progress: _Pro
     from hpsl.errors import require
 
     ray = require("ray", "hpsl[ray]", "running trials as Ray tasks")
-    started = False
     if not ray.is_initialized():
-        # RAY_ADDRESS set: join that cluster; otherwise a local one with `workers` CPUs
+        # RAY_ADDRESS set: join that cluster; otherwise a local one with `workers` CPUs. It stays
+        # up for the next phase of the experiment (starting one takes seconds) until exit.
         address = os.environ.get("RAY_ADDRESS")
         kwargs: dict[str, Any] = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
-        started = True
-    try:
-        task = ray.remote(fn)
-        refs = [task.remote(x) for x in items]
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            progress.tick()
-        return ray.get(refs)
-    finally:
-        if started:
-            ray.shutdown()
+        atexit.register(ray.shutdown)
+    task = ray.remote(fn)
+    refs = [task.remote(x) for x in items]
+    pending = list(refs)
+    while pending:
+        _, pending = ray.wait(pending, num_returns=1)
+        progress.tick()
+    return ray.get(refs)
 
 
 def run_trials(trials: Iterable[Trial], executor: Executor | None = None, workers: int | None = None,
@@ -503,7 +500,9 @@ def run_trials(trials: Iterable[Trial], executor: Executor | None = None, worker
         Default: one per core.
     engine
         ``"process"`` (the executor) or ``"ray"``: Ray tasks, on the cluster named by
-        ``RAY_ADDRESS`` or a local one started with ``workers`` CPUs (needs ``hpsl[ray]``).
+        ``RAY_ADDRESS`` or a local one started with ``workers`` CPUs (needs ``hpsl[ray]``);
+        a Ray started here stays up until the process exits (or ``ray.shutdown()``), and
+        one already initialized is used as it is.
     progress
         Called with one line every ``every`` finished trials (default a tenth), with
         the elapsed time; ``None`` for silence.

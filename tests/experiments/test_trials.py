@@ -127,10 +127,16 @@ def test_any_executor_gives_the_same_records(totv_stack, flat):
 
 
 def test_ray_local_gives_the_same_records(totv_stack, flat):
-    pytest.importorskip("ray")
+    ray = pytest.importorskip("ray")
     trials = _trials(totv_stack, flat)[:2]
-    ray_records = run_trials(trials, workers=2, engine="ray", progress=None)
+    try:
+        ray_records = run_trials(trials, workers=2, engine="ray", progress=None)
+        assert ray.is_initialized()  # kept for the next phase
+        again = run_trials(trials[:1], workers=2, engine="ray", progress=None)
+    finally:
+        ray.shutdown()
     assert json.dumps(ray_records) == json.dumps(run_trials(trials, workers=1, progress=None))
+    assert json.dumps(again) == json.dumps(ray_records[:1])
 
 
 def test_parallel_demonstrations_are_the_serial_ones():
