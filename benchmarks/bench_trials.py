@@ -62,14 +62,20 @@ def main() -> None:
         t0 = time.perf_counter()
         one = run_trials(trials, workers=1, progress=None)
         t_one = time.perf_counter() - t0
+        c0 = os.times()
         t0 = time.perf_counter()
         many = run_trials(trials, workers=args.workers, engine=args.engine, progress=None)
         t_many = time.perf_counter() - t0
+        c1 = os.times()
+    # CPU seconds the pool's (joined) worker processes got, per wall second: the cores it
+    # really had; below the worker count, other processes took the rest
+    cores = (c1.children_user + c1.children_system - c0.children_user - c0.children_system) / t_many
     same = json.dumps(one) == json.dumps(many)
     per = t_one / args.trials
     print(f"  1 worker (in process): {t_one:7.2f} s  ({per:.3f} s per trial, "
           f"{args.trials * args.ticks / t_one:.0f} ticks/s)")
-    print(f"  {args.workers} workers ({args.engine}):   {t_many:7.2f} s")
+    print(f"  {args.workers} workers ({args.engine}):   {t_many:7.2f} s  (the workers got "
+          f"{cores:.2f} cores on average{', Ray workers are not counted' if args.engine == 'ray' else ''})")
     print(f"  speed-up {t_one / t_many:.2f}x with {args.workers} workers; records identical: {same}")
     reached = sum(r["goal_reached"] for r in one)
     print(f"  ({reached}/{args.trials} trials reached the TV)")
