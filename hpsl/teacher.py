@@ -477,7 +477,12 @@ def apartment_behaviors() -> dict[str, Behavior]:
     towards the kitchen, turning around to stop in 2; Serve from 2 clockwise around the
     table, slowly past each chair, through 8 and back to 2, turning to stop. The behaviors
     with a goal (ToTV, ToKitchen, Serve) end standing still there for a second, so
-    that stopping at the goal is demonstrated; Wake hands over in the corridor.
+    that stopping at the goal is demonstrated; Wake hands over in the corridor. Serve
+    turns to face south before it stops: it starts facing north in the kitchen, and an
+    end that looked like its own start (as ToKitchen's end does, by design) would make a
+    lap and its start the same situation to a reactive learner (measured in the fake
+    world, 10 clamped runs from 2: ending north, half the runs never left; ending east,
+    9 of 10 laps but 2 stops; ending south, 9 laps and 8 stops).
     """
     half_pi = math.pi / 2
     return {
@@ -496,7 +501,7 @@ def apartment_behaviors() -> dict[str, Behavior]:
                                     GoTo((10.4, 5.6), "Serve", pace=0.25, tolerance=0.3),
                                     GoTo((10.4, 2.3), "Serve", pace=0.25, tolerance=0.3),
                                     GoTo("2", "Serve", pace=0.3),
-                                    Turn("Serve", heading=half_pi), Wait(1.0, "Serve")],
+                                    Turn("Serve", heading=-half_pi), Wait(1.0, "Serve")],
                           starts=("2",)),
     }
 
