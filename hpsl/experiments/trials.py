@@ -97,6 +97,19 @@ def _start(value: Any) -> str | tuple[float, float, float]:
     return pose
 
 
+def _world(value: Any) -> Mapping[str, Any]:
+    if callable(getattr(value, "to_json", None)):  # a WorldDescription: send its JSON
+        return value.to_json()
+    if not isinstance(value, Mapping):
+        raise TypeError(f"world must be a WorldDescription or its JSON (a dict), got {type(value).__name__}")
+    return value
+
+
+def _goal(_inst: Any, attr: Any, value: Any) -> None:
+    if value is not None and not isinstance(value, Goal):
+        raise TypeError(f"goal must be a Goal or None, got {type(value).__name__}")
+
+
 def _positive(_inst: Any, attr: Any, value: Any) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ValueError(f"{attr.name} must be a positive int, got {value!r}")
@@ -116,7 +129,8 @@ class Trial:
     stack
         Path of a trained stack written by :meth:`hpsl.stack.Stack.save`.
     world
-        The world description as JSON (:meth:`WorldDescription.to_json`).
+        The world description as JSON (:meth:`WorldDescription.to_json`; a description
+        given is stored as its JSON).
     start
         An area (start or region name of the world) or an explicit pose ``(x, y, yaw)``.
     seed
@@ -134,11 +148,11 @@ class Trial:
     """
 
     stack: str = attrs.field(converter=str)
-    world: Mapping[str, Any]
+    world: Mapping[str, Any] = attrs.field(converter=_world)
     start: Any = attrs.field(converter=_start)
     seed: int = attrs.field(converter=int)
     ticks: int = attrs.field(validator=_positive)
-    goal: Goal | None = None
+    goal: Goal | None = attrs.field(default=None, validator=_goal)
     sim: str = attrs.field(default="dart", validator=_sim)
     case: str = attrs.field(default="", converter=str)
     path_every: int = attrs.field(default=10, validator=_positive)

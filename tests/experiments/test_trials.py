@@ -82,6 +82,11 @@ def test_trial_checks_its_input(totv_stack, flat):
         Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=0)
     with pytest.raises(ValueError, match="area name or a pose"):
         Trial(str(totv_stack), flat.to_json(), (1.0, 2.0), seed=0, ticks=10)
+    with pytest.raises(TypeError, match="world must be a WorldDescription"):
+        Trial(str(totv_stack), "apartment", "4", seed=0, ticks=10)
+    with pytest.raises(TypeError, match="goal must be a Goal"):
+        Trial(str(totv_stack), flat, "4", seed=0, ticks=10, goal="1")
+    assert Trial(str(totv_stack), flat, "4", seed=0, ticks=10).world == flat.to_json()
     with pytest.raises(KeyError, match="no region 'nowhere'"):
         run_trial(Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=10, goal=Goal("nowhere"), sim="fake"))
     with pytest.raises(FileNotFoundError, match="no stack file"):
