@@ -154,7 +154,7 @@ def test_behavior_objects_may_stand_where_the_robot_was_left():
 
 
 @pytest.mark.parametrize("name, start, goal, heading", [
-    ("ToKitchen", "7", "2", math.pi / 2), ("Serve", "2", "2", math.pi / 2)])
+    ("ToKitchen", "7", "2", math.pi / 2), ("Serve", "2", "2", -math.pi / 2)])
 def test_to_kitchen_and_serve_reach_their_goal_in_dart(name, start, goal, heading):
     pytest.importorskip("dartpy")
     from hpsl.worlds.dart import DartWorld
