@@ -38,6 +38,13 @@ class FallbackParams:
         Half-width of the swept corridor is ``robot_radius + side_margin`` (m).
     fov
         Field of view assumed when the run gives no beam angles (beams evenly spread).
+    stuck_ticks, back_off_ticks, back_off_speed
+        When the robot was told to move (drive or turn) for ``stuck_ticks`` ticks in a row
+        and its laser ranges changed by less than 3 cm on average over them (the sensor
+        noise is about 1 cm), it is stuck (its rim against a door frame, which also stops
+        it turning on the spot): it backs off at ``back_off_speed`` for
+        ``back_off_ticks``, turning away from the nearer side, as a person driving would.
+        ``stuck_ticks=0`` turns this off.
     """
 
     cruise_speed: float = 0.3
@@ -48,6 +55,9 @@ class FallbackParams:
     side_margin: float = 0.08
     fov: float = float(np.pi)
     laser_prefix: str = "laser"
+    stuck_ticks: int = 20
+    back_off_ticks: int = 15
+    back_off_speed: float = 0.15
 
     def __attrs_post_init__(self) -> None:
         if not 0 < self.stop_distance < self.slow_distance:
@@ -56,6 +66,8 @@ class FallbackParams:
             raise ValueError("cruise_speed must be >= 0 and max_turn > 0")
         if self.robot_radius <= 0 or self.side_margin < 0:
             raise ValueError("robot_radius must be > 0 and side_margin >= 0")
+        if self.stuck_ticks < 0 or self.back_off_ticks < 0 or self.back_off_speed < 0:
+            raise ValueError("stuck_ticks, back_off_ticks and back_off_speed must be >= 0")
 
 
 class FallbackState(LayerState):
@@ -66,13 +78,16 @@ class FallbackState(LayerState):
         self.beams: np.ndarray | None = None
         self.angles: np.ndarray | None = None
         self.n_action = 2
-        self.turning = 0.0  # the side chosen while the path is blocked (+1 left, -1 right)
+        self._clear_running()
 
     def _clear_running(self) -> None:
-        self.turning = 0.0
+        self.turning = 0.0  # the side chosen while the path is blocked (+1 left, -1 right)
+        self.seen: list[np.ndarray] = []  # laser ranges of the ticks told to move, in a row
+        self.backing = 0    # ticks of backing off left
+        self.back_turn = 0.0
 
     def _snapshot(self) -> dict[str, Any]:
-        return {"turning": self.turning,
+        return {"turning": self.turning, "stuck_window": len(self.seen), "backing": self.backing,
                 "beams": None if self.beams is None else self.beams.copy(),
                 "angles": None if self.angles is None else self.angles.copy()}
 
@@ -120,7 +135,22 @@ class ReactiveFallback(CommandModule):
         if msg is None:
             raise ValueError(f"{self.name!r}: no event on {self.event_topic!r} at tick {tick}")
         p = self.params
-        ranges = np.asarray(msg.event, dtype=float)[state.beams]
+        event = np.asarray(msg.event, dtype=float)
+        ranges = event[state.beams]
+        # stuck: told to move for stuck_ticks ticks, yet what the laser sees did not change
+        moving = bool(np.any(event[:state.n_action] != 0.0))
+        state.seen = state.seen[-p.stuck_ticks:] + [ranges] if moving else []
+        stuck = p.stuck_ticks > 0 and len(state.seen) > p.stuck_ticks and \
+            float(np.mean(np.abs(state.seen[-1] - state.seen[0]))) < 0.03
+        if stuck and not state.backing:
+            left, right = ranges[state.angles > 0], ranges[state.angles < 0]
+            # turn the front away from the nearer side while reversing
+            state.back_turn = -p.max_turn * 0.5 if (left.mean() if left.size else 9.0) < \
+                (right.mean() if right.size else 9.0) else p.max_turn * 0.5
+            state.backing, state.seen = p.back_off_ticks, []
+        if state.backing:
+            state.backing -= 1
+            return self.command(tick, np.array([-p.back_off_speed, state.back_turn]), 0.0)
         along, across = ranges * np.cos(state.angles), ranges * np.sin(state.angles)
         in_path = (along > 0) & (np.abs(across) <= p.robot_radius + p.side_margin)
         # free distance from the rim to the nearest hit in the swept corridor

@@ -166,3 +166,34 @@ class _Careless(PSLInverse):
 def test_contract_check_names_bad_reads_and_bad_payloads(how, text):
     with pytest.raises(ContractError, match=text):
         check_contract(_Careless(how), prediction_feed, info=INFO, ticks=12)
+
+
+def test_fallback_backs_off_when_stuck():
+    """Told to turn for 20 ticks while nothing the laser sees changes (beyond noise): stuck
+    against a door frame; it reverses, turning away from the nearer (left) side."""
+    fb = ReactiveFallback()
+    state = fb.new_state()
+    fb.start(state, INFO)
+    angles = ROBOT.laser_angles
+    wall = np.where(np.abs(angles) < 0.6, 0.3, 3.0)
+    wall[angles > 0.6] = 0.5
+    rng = np.random.default_rng(0)
+    commands = []
+    for tick in range(40):
+        told = commands[-1] if commands else [0.0, 0.0]  # the event starts with last tick's command
+        event = RobotEvent(tick=tick, source="robot", time=0.0,
+                           event=np.concatenate([told, wall + rng.normal(0.0, 0.01, wall.shape)]))
+        commands.append(fb.step(state, tick, {"robot/event": event})["fallback/command"].command)
+    first_back = next(t for t, c in enumerate(commands) if c[0] < 0)
+    assert first_back == 21  # tick 0 was not told to move; ticks 1..21 were, without any change
+    np.testing.assert_allclose(commands[first_back], [-0.15, -0.5])
+    assert all(c[0] < 0 for c in commands[first_back:first_back + 15])
+    assert commands[first_back + 15][0] >= 0  # then it drives again
+    # a robot that does move (the ranges change) is never taken for stuck
+    state = fb.new_state()
+    fb.start(state, INFO)
+    for tick in range(60):
+        event = RobotEvent(tick=tick, source="robot", time=0.0, event=np.concatenate([[0.0, 1.0], wall + 0.01 * tick]))
+        assert fb.step(state, tick, {"robot/event": event})["fallback/command"].command[0] >= 0
+    with pytest.raises(ValueError, match="stuck_ticks"):
+        FallbackParams(stuck_ticks=-1)
