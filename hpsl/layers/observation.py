@@ -103,7 +103,8 @@ class ObservationParams:
         demonstrations need a ``layout`` for ``"change"``. The same rule keeps the run's
         history: a tick whose event is no change replaces the newest history entry
         instead of pushing the older ones back, so that hypotheses learned over
-        on-change sequences meet on-change sequences when the stack runs.
+        on-change sequences meet on-change sequences when the stack runs
+        (``change_history=False``: the run's history takes every tick, as before).
     start_marker
         Put a marker event (``START_MARKER · eps`` in every dimension, far from any real
         event) before every demonstration and at the start of every run, so that
@@ -125,6 +126,7 @@ class ObservationParams:
     history: int | None = attrs.field(default=None)
     timing: str = attrs.field(default="fixed", validator=_one_of("timing", TIMINGS))
     start_marker: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))
+    change_history: bool = attrs.field(default=True, validator=attrs.validators.instance_of(bool))
 
     @eps.validator
     def _check_eps(self, _a: Any, value: Any) -> None:
@@ -449,7 +451,8 @@ class ObservationLayer(LayerBase):
         if self.params.timing == "change":
             demonstrations = [_on_change(d, i) for i, d in enumerate(demonstrations)]
             layout = demonstrations[0].layout
-            state.change_rule = (int(layout.n_action), np.asarray(layout.eps, dtype=float))
+            if self.params.change_history:
+                state.change_rule = (int(layout.n_action), np.asarray(layout.eps, dtype=float))
         if self.params.start_marker:
             eps = np.asarray(_resolve_eps(self.params, demonstrations), dtype=float)
             demonstrations = [_Marked(d.label, np.vstack([START_MARKER * np.broadcast_to(eps, e.shape[1:]), e]),

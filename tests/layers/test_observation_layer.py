@@ -196,3 +196,14 @@ def test_start_marker_tells_a_start_from_an_end(marker):
     end = drive(lap[:8])  # back at y = 3 after the lap, stopped
     assert end == 0.0  # stays stopped at its goal
     assert bool(start == -1.0) is marker  # without the marker the start looks like the end: no go
+
+
+def test_change_history_can_be_turned_off():
+    obs = ObservationLayer(ObservationParams(alpha_hat=0.9, timing="change", history=4, change_history=False)).connect(
+        Topic("robot/event", RobotEvent), None)
+    state = obs.new_state()
+    obs.train(state, stop_and_go())
+    state.reset()
+    for tick, e in enumerate([[1.0, 1.0], [1.0, 1.1], [1.0, 1.2]]):
+        obs.step(state, tick, {"robot/event": RobotEvent(tick=tick, source="robot", event=e, time=0.0)})
+    assert [list(x) for x in state.history] == [[1.0, 1.0], [1.0, 1.1], [1.0, 1.2]]  # every tick, as at 20 Hz
