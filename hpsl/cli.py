@@ -57,7 +57,7 @@ def _experiment(args: argparse.Namespace) -> int:
     if args.name is None:
         raise ValueError(f"name an experiment (one of: {', '.join(sorted(EXPERIMENTS))}) or pass --list")
     run_experiment(args.name, quick=args.quick, workers=args.workers, engine=args.engine, out=args.out,
-                   seed=args.seed)
+                   seed=args.seed, strategy=args.strategy)
     return 0
 
 
@@ -132,6 +132,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="a local process pool (default) or Ray tasks (needs hpsl[ray]; joins RAY_ADDRESS)")
     exp.add_argument("--out", default=None, help="the run folder (default hpsl-out/experiments/NAME)")
     exp.add_argument("--seed", type=_seed, default=0, help="the experiment's seed (default 0)")
+    exp.add_argument("--strategy", choices=("contexts", "paper7", "paper6"), default=None,
+                     help="control-recognition: the observation layer's match-set rule (default: contexts, "
+                          "the controller preset's; paper7: Paper VII's literal rule)")
     exp.set_defaults(func=_experiment)
     for name, (module, help_text) in _PLUGINS.items():
         mod = importlib.import_module(module)  # these modules import dartpy/rerun only when run

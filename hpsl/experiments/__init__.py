@@ -41,9 +41,16 @@ def default_out(name: str) -> Path:
 
 
 def run_experiment(name: str, *, quick: bool = False, workers: int | None = None, engine: str = "process",
-                   out: str | Path | None = None, seed: int = 0,
+                   out: str | Path | None = None, seed: int = 0, strategy: str | None = None,
                    echo: Callable[[str], None] = print) -> dict[str, Any]:
-    """Run experiment ``name`` (its ``--quick`` form with ``quick``) into the run folder ``out``."""
+    """Run experiment ``name`` (its ``--quick`` form with ``quick``) into the run folder ``out``.
+
+    ``strategy`` (experiments whose ``run`` takes it): the observation layer's match-set
+    rule, ``"contexts"`` or ``"paper7"``; ``None`` keeps the experiment's default.
+    """
+    import inspect
+
+    from hpsl.psl.fuzzy import STRATEGIES
     from hpsl.experiments.trials import ENGINES, _check_workers
 
     module = experiment(name)
@@ -54,4 +61,11 @@ def run_experiment(name: str, *, quick: bool = False, workers: int | None = None
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative int, got {seed!r}")
     out = default_out(name) if out is None else Path(out)
-    return module.run(quick=quick, workers=workers, engine=engine, out=out, seed=seed, echo=echo)
+    extra = {}
+    if strategy is not None:
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+        if "strategy" not in inspect.signature(module.run).parameters:
+            raise ValueError(f"experiment {name!r} takes no strategy")
+        extra["strategy"] = strategy
+    return module.run(quick=quick, workers=workers, engine=engine, out=out, seed=seed, echo=echo, **extra)

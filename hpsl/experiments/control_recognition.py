@@ -115,16 +115,17 @@ def cases() -> tuple[Case, ...]:
     return PAPER_CASES + (CLAMPED_CASES if clamped_available() else ())
 
 
-def case_stack(contexts: str, clamp: str | None, seed: int) -> Any:
-    """The untrained stack of a case: ``apartment_stack``, with the context layer clamped to
-    ``clamp`` for the clamped cases."""
+def case_stack(contexts: str, clamp: str | None, seed: int, strategy: str = "contexts") -> Any:
+    """The untrained stack of a case: ``apartment_stack`` (with the observation layer's
+    ``strategy``), with the context layer clamped to ``clamp`` for the clamped cases."""
     from hpsl.experiments import apartment_stack
 
     if contexts == "clamped":
         from hpsl.layers import ClampedContextLayer
 
-        return apartment_stack(seed=seed, context=ClampedContextLayer(responsibilities={clamp: 1.0}))
-    return apartment_stack(seed=seed)
+        return apartment_stack(seed=seed, strategy=strategy,
+                               context=ClampedContextLayer(responsibilities={clamp: 1.0}))
+    return apartment_stack(seed=seed, strategy=strategy)
 
 
 def _one_label(case: Case) -> str:
@@ -159,8 +160,11 @@ def summarise(case: Case, records: list[dict[str, Any]]) -> dict[str, Any]:
 
 def run(*, quick: bool = False, workers: int | None = None, engine: str = "process",
         out: str | Path = "hpsl-out/experiments/control-recognition", seed: int = 0,
-        echo: Printer = print) -> dict[str, Any]:
+        strategy: str = "contexts", echo: Printer = print) -> dict[str, Any]:
     """Run the cases; write the run folder ``out``; return the rows of the table.
+
+    ``strategy``: the observation layer's match-set rule (``"contexts"``, the controller
+    preset's; ``"paper7"``, Paper VII's literal rule, under which λ does not steer).
 
     ``quick``: the fake world, one demonstration per behavior, 2 runs per case of
     300 ticks (600 for Serve's lap): a check that everything works, not a result.
@@ -204,7 +208,8 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     for case in all_cases:
         if case.stack_name not in jobs:
             jobs[case.stack_name] = StackJob(
-                f"{__name__}:case_stack", {"contexts": case.contexts, "clamp": case.clamp, "seed": seed},
+                f"{__name__}:case_stack", {"contexts": case.contexts, "clamp": case.clamp, "seed": seed,
+                                           "strategy": strategy},
                 str(demo_file), case.training, str(folder.file(f"stacks/{case.stack_name}.npz")),
                 relabel=_one_label(case) if case.contexts == "one" else None)
     with phase(folder, "training", echo):
@@ -225,7 +230,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
 
     config = {"quick": quick, "seed": seed, "sim": sim, "demonstrations_per_behavior": demos_per_behavior,
               "runs_per_case": runs, "ticks": ticks, "behaviors": list(BEHAVIORS), "preset": "controller",
-              "timing": "change", "teacher_seed": seed, "stack_seed": seed,
+              "strategy": strategy, "timing": "change", "teacher_seed": seed, "stack_seed": seed,
               "goals": {k: g.to_json() for k, g in GOALS.items()},
               "cases": [{**attrs.asdict(c), "stack": stacks[c.stack_name]["file"]} for c in all_cases],
               "stacks": stacks, "starts": starts,

@@ -107,3 +107,12 @@ def test_apartment_experiment_quick(tmp_path):
     assert result["runs"][0]["start"] == "4"
     assert "| 4 " in (tmp_path / "table.md").read_text()
     assert (tmp_path / "demonstrations.npz").is_file()
+
+
+def test_strategy_is_checked_and_only_where_it_applies(tmp_path):
+    from hpsl.experiments import run_experiment
+
+    with pytest.raises(ValueError, match="strategy must be one of"):
+        run_experiment("control-recognition", quick=True, out=tmp_path, strategy="bogus")
+    with pytest.raises(ValueError, match="takes no strategy"):
+        run_experiment("target-reaching", quick=True, out=tmp_path, strategy="paper7")
