@@ -20,7 +20,8 @@ Printer = Callable[[str], None]
 
 def corridor_recognition_job(*, demos_per_skill: int = 10, tests: int = 10, nu: int = 10,
                              seed: int = 0, echo: Printer = print) -> dict[str, Any]:
-    """Recognize the skills of load-transport-unload with PSLE and PSLH (Paper V, Table I).
+    """Recognize the skills of load-transport-unload with PSLE and PSLH (Paper V, Table I),
+    and with the switching recognizer (:func:`hpsl.psl.switching_recognition`).
 
     The scripted teacher demonstrates Load, Corridor and Unload separately
     (``demos_per_skill`` each) with the Khepera-like robot in the fake corridor world;
@@ -30,8 +31,8 @@ def corridor_recognition_job(*, demos_per_skill: int = 10, tests: int = 10, nu: 
     compared with the teacher's per-step labels (the template). Returns the mean
     recognition error of each method and the per-test figures.
     """
-    from hpsl.psl import (DiscretePSL, psle_responsibilities, pslh_responsibilities,
-                          recognition_error, template)
+    from hpsl.psl import (ArbitratedPSL, DiscretePSL, psle_responsibilities, pslh_responsibilities,
+                          recognition_error, switching_recognition, template)
     from hpsl.robots import KheperaLike
     from hpsl.teacher import Teacher, corridor_tasks
     from hpsl.worlds import FakeWorld, corridor
@@ -55,7 +56,13 @@ def corridor_recognition_job(*, demos_per_skill: int = 10, tests: int = 10, nu: 
         alone[s].learn_many(runs[s])
         together.learn_many(runs[s])
     names = {s.lower(): s for s in skills}
-    errors: dict[str, list[float]] = {"PSLE": [], "PSLH": []}
+    # the switching recognizer (docs/recognition.md): per-skill likelihoods from short-bodied
+    # ArbitratedPSL models, filtered with a switching prior
+    short = {}
+    for s in skills:
+        short[s] = ArbitratedPSL(eager=2, max_length=2)
+        short[s].learn_many(runs[s])
+    errors: dict[str, list[float]] = {"PSLE": [], "PSLH": [], "switching": []}
     for d in whole:
         seq = robot.symbols(d.events)
         # the run is y_0, u_1, y_1, ...: u_t and y_t both belong to step t
@@ -63,6 +70,7 @@ def corridor_recognition_job(*, demos_per_skill: int = 10, tests: int = 10, nu: 
         truth = template([names[lab] for lab in labels], skills)
         errors["PSLE"].append(recognition_error(psle_responsibilities(alone, seq, nu=nu), truth))
         errors["PSLH"].append(recognition_error(pslh_responsibilities(together, runs, seq, nu=nu), truth))
+        errors["switching"].append(recognition_error(switching_recognition(short, seq), truth))
     b = len(skills)
     echo(f"  recognition error over {tests} runs (window nu = {nu}; uniform guess "
          f"{2 * (b - 1) / b**2:.3f}; Paper V: PSLH 0.147, PSLE 0.217):")
@@ -85,7 +93,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     params = dict(demos_per_skill=2, tests=1, nu=10) if quick else dict(demos_per_skill=10, tests=10, nu=10)
     result = corridor_recognition_job(seed=seed, echo=echo, **params)
     folder.write_config({"quick": quick, "seed": seed, **params})
-    paper = {"PSLE": "0.217", "PSLH": "0.147"}
+    paper = {"PSLE": "0.217", "PSLH": "0.147", "switching": "-"}
     rows = [[m, f"{e:.3f}", f"{min(result['per_run'][m]):.3f}-{max(result['per_run'][m]):.3f}", paper[m]]
             for m, e in result["errors"].items()]
     folder.write_table("Paper V table I: recognition error" + (" (quick check, not a result)" if quick else ""),
