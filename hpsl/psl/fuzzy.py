@@ -242,9 +242,8 @@ class FuzzyPSL:
         longest; the combined prediction weighs each context's choice by ``λ(C)·C(h)``,
         so the responsibilities decide which hypothesis drives; center of max;
         ``selection`` does not apply; learning grows ``h̄`` from any trusted match whose
-        head fits). ``"contexts"``
-        is what the controller preset uses: under ``"paper7"`` the match set is one
-        hypothesis whatever ``λ`` says, and ``λ`` only scales the trust.
+        head fits). The controller preset uses ``"contexts"``: under ``"paper7"`` the
+        match set is one hypothesis whatever ``λ`` says, and ``λ`` only scales the trust.
     dim
         The event dimension; inferred from ``eps`` when it is a vector, otherwise fixed by
         the first demonstration.
@@ -658,6 +657,19 @@ class FuzzyPSL:
         return pair
 
     # ------------------------------------------------------------------ prediction
+    def _weighted(self, hist_s: np.ndarray, lam: np.ndarray):
+        """The hypotheses taking part in predicting what follows ``hist_s``, their weights
+        under each column of ``lam`` (K, J), and the Paper VI head memberships; ``None``
+        when nothing matches."""
+        alphas = self._match(hist_s, hist_s.shape[0] - 1)
+        if self.strategy == "contexts":
+            ids, member = self._context_match_sets(alphas)
+            return (ids, self._context_weights(ids, member, lam), None) if ids.size else None
+        ids, alpha = self._match_set(alphas)
+        if ids.size == 0:
+            return None
+        return ids, self._weights(ids, alpha, lam), self._pairwise(ids)
+
     def _prepare(self, history) -> np.ndarray | None:
         """The scaled part of ``history`` matching can use; ``None`` for an empty library."""
         hist = self._check_events(history, "history")
@@ -676,17 +688,11 @@ class FuzzyPSL:
         if hist_s is None:
             return _no_prediction(self)
         lam = self._lambda(responsibilities)
-        alphas = self._match(hist_s, hist_s.shape[0] - 1)
-        if self.strategy == "contexts":
-            ids, member = self._context_match_sets(alphas)
-            if ids.size == 0:
-                return _no_prediction(self)
-            return self._prediction(ids, self._context_weights(ids, member, lam[:, None])[:, 0], None)
-        ids, alpha = self._match_set(alphas)
-        if ids.size == 0:
+        weighted = self._weighted(hist_s, lam[:, None])
+        if weighted is None:
             return _no_prediction(self)
-        w = self._weights(ids, alpha, lam[:, None])[:, 0]
-        return self._prediction(ids, w, self._pairwise(ids))
+        ids, w, pair = weighted
+        return self._prediction(ids, w[:, 0], pair)
 
     def predict_with_contexts(self, history, responsibilities=None
                               ) -> tuple[FuzzyPrediction, dict[str, FuzzyPrediction]]:
@@ -697,19 +703,11 @@ class FuzzyPSL:
             return none, {c: none for c in self._contexts}
         k = len(self._contexts)
         lam = self._lambda(responsibilities)
-        alphas = self._match(hist_s, hist_s.shape[0] - 1)
-        cols = np.concatenate([lam[:, None], np.eye(k)], axis=1)
-        if self.strategy == "contexts":
-            ids, member = self._context_match_sets(alphas)
-            w = self._context_weights(ids, member, cols) if ids.size else None
-            pair = None
-        else:
-            ids, alpha = self._match_set(alphas)
-            w = self._weights(ids, alpha, cols) if ids.size else None
-            pair = self._pairwise(ids) if ids.size else None
-        if ids.size == 0:
+        weighted = self._weighted(hist_s, np.concatenate([lam[:, None], np.eye(k)], axis=1))
+        if weighted is None:
             none = _no_prediction(self)
             return none, {c: none for c in self._contexts}
+        ids, w, pair = weighted
         combined = self._prediction(ids, w[:, 0], pair)
         per = {c: self._prediction(ids, w[:, j + 1], pair) for j, c in enumerate(self._contexts)}
         return combined, per
