@@ -125,6 +125,14 @@ class Demonstration:
     __hash__ = None  # type: ignore[assignment]
 
 
+def is_change(event: np.ndarray, last: np.ndarray, n_action: int, widths: np.ndarray) -> bool:
+    """Whether ``event`` is a new event after ``last`` (SPEC section 6, event timing): its
+    action (the first ``n_action`` values) differs, or an observation value is farther
+    than its width from ``last``'s."""
+    return not np.array_equal(event[:n_action], last[:n_action]) or \
+        bool(np.any(np.abs(event[n_action:] - last[n_action:]) > widths[n_action:]))
+
+
 def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None, *,
                      keep_last: bool = False) -> Demonstration:
     """Keep an event only when the action changes or the observation leaves the cone of
@@ -140,12 +148,10 @@ def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None, *,
     if widths.shape != (demo.layout.dim,):
         raise ValueError(f"eps must have {demo.layout.dim} widths, got shape {widths.shape}")
     ev = demo.events
-    act, sen = demo.layout.action, demo.layout.sensors
+    n_action = demo.layout.n_action
     keep = [0]
     for t in range(1, len(ev)):
-        last = ev[keep[-1]]
-        if not np.array_equal(ev[t, act], last[act]) or \
-                np.any(np.abs(ev[t, sen] - last[sen]) > widths[sen]):
+        if is_change(ev[t], ev[keep[-1]], n_action, widths):
             keep.append(t)
     if keep_last and keep[-1] != len(ev) - 1:
         keep.append(len(ev) - 1)

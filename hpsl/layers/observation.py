@@ -347,13 +347,12 @@ class ObservationState(LayerState):
 
     def push(self, event: np.ndarray) -> None:
         """Add the tick's event to the history (under the change rule: only a change is a new entry)."""
+        from hpsl.demos import is_change
+
         rule, kept = self.change_rule, self.kept
-        if rule is not None and kept is not None and self.history:
-            n_action, eps = rule
-            if np.array_equal(event[:n_action], kept[:n_action]) and \
-                    not np.any(np.abs(event[n_action:] - kept[n_action:]) > eps[n_action:]):
-                self.history[-1] = event  # no change: the newest entry is the present event
-                return
+        if rule is not None and kept is not None and self.history and not is_change(event, kept, *rule):
+            self.history[-1] = event  # no change: the newest entry is the present event
+            return
         self.history.append(event)
         self.kept = event
 
