@@ -22,6 +22,7 @@ __all__ = ["EXPERIMENTS", "PRESETS", "apartment_stack", "experiment", "run_exper
 EXPERIMENTS: dict[str, str] = {
     "apartment": "hpsl.experiments.apartment",
     "control-recognition": "hpsl.experiments.control_recognition",
+    "discrete-peers": "hpsl.experiments.discrete_peers",
     "recognition": "hpsl.experiments.recognition",
     "sine": "hpsl.experiments.sine",
     "target-reaching": "hpsl.experiments.target_reaching",

@@ -116,3 +116,18 @@ def test_strategy_is_checked_and_only_where_it_applies(tmp_path):
         run_experiment("control-recognition", quick=True, out=tmp_path, strategy="bogus")
     with pytest.raises(ValueError, match="takes no strategy"):
         run_experiment("target-reaching", quick=True, out=tmp_path, strategy="paper7")
+
+
+def test_discrete_peers_quick_is_reproducible_and_arbitrated_psl_is_best(tmp_path):
+    one = run_experiment("discrete-peers", quick=True, out=tmp_path / "a", echo=lambda _: None)
+    run_experiment("discrete-peers", quick=True, out=tmp_path / "b", echo=lambda _: None)
+    for name in ("config.json", "table.md"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    rows = one["rows"]
+    assert {r["learner"] for r in rows} == {"Markov-1", "back-off 1-8", "DPSL (faithful)", "ArbitratedPSL"}
+    for stream in {r["stream"] for r in rows}:
+        acc = {r["learner"]: r["accuracy"] for r in rows if r["stream"] == stream}
+        assert acc["ArbitratedPSL"] >= max(acc.values()) - 1e-12, stream  # at least as good as every peer
+        assert acc["ArbitratedPSL"] > acc["Markov-1"] + 0.03
+    speeds = json.loads((tmp_path / "a" / "run.json").read_text())["speeds"]
+    assert all(v > 0 for v in speeds.values()) and len(speeds) == len(rows)
