@@ -35,7 +35,11 @@ class FallbackParams:
     stop_distance, slow_distance
         Free distance ahead of the robot's rim (m) at which it stops / starts slowing.
     robot_radius, side_margin
-        Half-width of the swept corridor is ``robot_radius + side_margin`` (m).
+        Half-width of the swept corridor is ``robot_radius + side_margin`` (m). The
+        default margin, 2 cm, lets the 0.6 m robot through the apartment's 1 m doors
+        when it is up to 18 cm off their middle; with 8 cm it turned away from the
+        bedroom door in 9 of 10 DART runs from the bed (ToTV-only stack) and went
+        through with 2 cm in 10 of 10.
     fov
         Field of view assumed when the run gives no beam angles (beams evenly spread).
     stuck_ticks, back_off_ticks, back_off_speed
@@ -52,7 +56,7 @@ class FallbackParams:
     stop_distance: float = 0.1
     slow_distance: float = 0.8
     robot_radius: float = 0.3
-    side_margin: float = 0.08
+    side_margin: float = 0.02
     fov: float = float(np.pi)
     laser_prefix: str = "laser"
     stuck_ticks: int = 20
