@@ -215,6 +215,11 @@ def plot_paths(path: Path, description: Any, records: Sequence[Mapping[str, Any]
         ax.plot([], [], color=colour, label=label)
     if legend:
         ax.legend(loc="lower left", fontsize=8)
+    return _finish(plt, fig, ax, title, path)
+
+
+def _finish(plt: Any, fig: Any, ax: Any, title: str, path: Path) -> Path:
+    """Title, layout, save, close: the end of every figure."""
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     try:
@@ -235,9 +240,4 @@ def plot_responsibility(path: Path, lam: np.ndarray, contexts: Sequence[str], dt
     ax.set_ylabel("responsibility λ")
     ax.set_ylim(-0.02, 1.02)
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    try:
-        return _save(fig, path)
-    finally:
-        plt.close(fig)
+    return _finish(plt, fig, ax, title, path)

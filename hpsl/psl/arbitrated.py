@@ -49,23 +49,13 @@ import numpy as np
 
 from hpsl.errors import FileFormatError
 from hpsl.psl._io import load_arrays, save_arrays
-from hpsl.psl.discrete import (DiscreteTrace, _decode_event, _encode_event, as_demonstrations,
+from hpsl.psl.discrete import (DiscreteTrace, _decode_event, _encode_event, _Sentinel, as_demonstrations,
                                as_events)
 
 __all__ = ["ArbitratedPSL"]
 
 _KIND = "ArbitratedPSL"
 _VERSION = 1
-
-
-class _Sentinel:
-    __slots__ = ("name",)
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def __repr__(self) -> str:
-        return self.name
 
 
 _START = _Sentinel("<start of history>")  # never a key: the walk stops at the oldest event

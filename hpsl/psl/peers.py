@@ -14,19 +14,9 @@ from __future__ import annotations
 from collections.abc import Hashable, Iterable, Sequence
 from typing import Any
 
-from hpsl.psl.discrete import DiscreteTrace, as_demonstrations, as_events
+from hpsl.psl.discrete import DiscreteTrace, _Sentinel, as_demonstrations, as_events
 
 __all__ = ["BackoffMarkov"]
-
-
-class _Sentinel:
-    __slots__ = ("name",)
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def __repr__(self) -> str:
-        return self.name
 
 
 _START = _Sentinel("<start of history>")  # never a key: the walk stops at the oldest event
