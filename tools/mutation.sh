@@ -47,7 +47,7 @@ set +f
 cd "$WORK"
 # the copy's own hpsl, not an installed or $PYTHONPATH one
 unset PYTHONPATH
-nice mutmut run --max-children "$JOBS" "$@" || true
+nice -n 19 mutmut run --max-children "$JOBS" "$@" || true
 mutmut results --all true > all.txt 2>&1 || true
 python - "$@" <<'EOF'
 """Count the statuses of the mutants asked for (all, or those matching the arguments)."""

@@ -65,8 +65,26 @@ def test_update_rejects_bad_input(prev, matches, message):
         bayes_responsibility([0.5, 0.5], [1, 1], floor=0.6)
 
 
+def dominant_context(lam, contexts):
+    """The context with the largest responsibility on each tick; ``None`` on a tie.
+
+    A tie (as at tick 0, where the responsibilities are still uniform) is undecided,
+    not a recognition of whichever context happens to be listed first.
+    """
+    top = lam.max(axis=1, keepdims=True)
+    tied = (lam >= top - 1e-12).sum(axis=1) > 1
+    dominant = np.array(contexts, dtype=object)[lam.argmax(axis=1)]
+    dominant[tied] = None
+    return dominant
+
+
+def test_a_tie_is_undecided_not_the_first_context():
+    lam = np.array([[0.5, 0.5], [0.6, 0.4], [0.3, 0.7], [0.25, 0.25 + 1e-15]])
+    assert dominant_context(lam, ["a", "b"]).tolist() == [None, "a", "b", None]
+
+
 def ticks_to_switch(lam, contexts):
-    dominant = np.array(contexts)[lam.argmax(axis=1)]
+    dominant = dominant_context(lam, contexts)
     out = []
     for i, name in enumerate(SEGMENTS):
         seg = dominant[i * SEG:(i + 1) * SEG]
@@ -82,7 +100,7 @@ def test_bayesian_recognition_segment_by_segment(contextual_library, switching_s
     events, labels = switching_stream
     psl = contextual_library
     lam = bayesian_responsibilities(psl, events, sigma2=0.5, floor=1e-3)
-    # measured: [0, 7, 8, 6, 7] ticks after each switch; error 0.071
+    # measured: [1, 7, 8, 6, 7] ticks after each switch (tick 0 is a tie: undecided); error 0.071
     assert max(ticks_to_switch(lam, psl.contexts)) <= 10
     assert recognition_error(lam, template(labels, psl.contexts)) < 0.1
 
@@ -91,7 +109,7 @@ def test_bayesian_recognition_with_paper_sigma(contextual_library, switching_str
     events, labels = switching_stream
     psl = contextual_library
     lam = bayesian_responsibilities(psl, events)  # sigma^2 = 5 as in Paper VII: slower switches
-    # measured: [0, 43, 40, 31, 33]
+    # measured: [1, 43, 40, 31, 33] (tick 0 is a tie: undecided)
     assert max(ticks_to_switch(lam, psl.contexts)) <= 50
     truth = template(labels, psl.contexts)
     # measured 0.365; a uniform guess scores 0.444
