@@ -1,12 +1,13 @@
 """Demonstrations as a LeRobot-style dataset folder (Parquet frames plus ``meta/``).
 
 :func:`export_lerobot` writes, and :func:`import_lerobot` reads back exactly (every
-float bit, labels, step labels, layout and rate), the layout of LeRobot's datasets
-(codebase ``v2.1``)::
+float bit, labels, step labels, layout, rate, poses, timestamps, world, start and
+seed), the layout of LeRobot's datasets (codebase ``v2.1``)::
 
     FOLDER/meta/info.json            fps, features, counts, paths; "hpsl": the event layout
     FOLDER/meta/tasks.jsonl          one line per task (a behavior label)
-    FOLDER/meta/episodes.jsonl       one line per episode: index, tasks, length
+    FOLDER/meta/episodes.jsonl       one line per episode: index, tasks, length; "hpsl": what
+                                     it has, its world, start, start pose and seed
     FOLDER/meta/episodes_stats.jsonl one line per episode: min/max/mean/std/count per feature
     FOLDER/meta/stats.json           the same over all frames
     FOLDER/data/chunk-000/episode_000000.parquet  one row per frame
@@ -15,11 +16,18 @@ A frame ``t`` of an episode holds ``observation.state`` (the observation ``y_t``
 ``observation.previous_action`` (``u_{t-1}``, the command that led to it: with the
 state, hpsl's event), ``action`` (``u_t``, the command that follows, as LeRobot's
 policies expect; on an episode's last frame, which no command follows, ``u_{t-1}``
-again), ``timestamp`` (seconds), ``frame_index``, ``episode_index``, ``index`` (over
-the dataset), ``task_index`` and, where the demonstrations have them, ``step_label``.
-Floats are float64, so nothing is rounded. One dataset has one frame rate and one
-event layout (LeRobot's rule); demonstrations that differ are refused. Reading uses
-pyarrow (installed with rerun-sdk) and never executes code from the folder.
+again), ``timestamp`` (seconds: the recorded time where the demonstration has one,
+else ``frame_index / fps``), ``frame_index``, ``episode_index``, ``index`` (over the
+dataset), ``task_index`` and, where the demonstrations have them, ``step_label`` and
+``observation.pose`` (the robot's true ``x, y, heading``; empty rows in an episode
+without poses). Floats are float64, so nothing is rounded. One dataset has one frame
+rate and one event layout (LeRobot's rule); demonstrations that differ are refused.
+
+Reading uses pyarrow (installed with rerun-sdk) and never executes code from the
+folder: only regular files are read, each within the load cap of hpsl's files
+(:func:`hpsl.psl._io.load_cap`), the JSON through :func:`hpsl._files.loads_json`, and
+every column's type, length and values are checked. Datasets written before poses
+were exported load with those fields ``None``.
 """
 
 from __future__ import annotations
@@ -33,6 +41,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from hpsl._files import loads_json, read_bytes
 from hpsl.errors import FileFormatError, require
 
 __all__ = ["CODEBASE_VERSION", "export_lerobot", "import_lerobot"]
@@ -41,6 +50,8 @@ CODEBASE_VERSION = "v2.1"
 CHUNKS_SIZE = 1000
 DATA_PATH = "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet"
 _FLOATS = ("observation.state", "observation.previous_action", "action")
+POSE = "observation.pose"
+POSE_NAMES = ("x", "y", "heading")
 _INTS = ("frame_index", "episode_index", "index", "task_index")
 
 
@@ -64,7 +75,7 @@ def _frames(demo: Any, episode: int, first_index: int, task: int) -> dict[str, n
     action = np.concatenate([previous[1:], previous[-1:]], axis=0)
     return {"observation.state": np.asarray(demo.events[:, k:], dtype=np.float64),
             "observation.previous_action": previous, "action": action,
-            "timestamp": np.arange(n, dtype=np.float64) / demo.rate,
+            "timestamp": np.array(demo.times, dtype=np.float64),
             "frame_index": np.arange(n, dtype=np.int64),
             "episode_index": np.full(n, episode, dtype=np.int64),
             "index": np.arange(first_index, first_index + n, dtype=np.int64),
@@ -120,6 +131,9 @@ def export_lerobot(demos: Iterable[Any], folder: str | os.PathLike, *, robot_typ
     }
     if labelled:
         features["step_label"] = {"dtype": "string", "shape": [1], "names": None}
+    posed = any(d.poses is not None for d in demos)
+    if posed:
+        features[POSE] = {"dtype": "float64", "shape": [3], "names": list(POSE_NAMES)}
     tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
     try:
         (tmp / "meta").mkdir()
@@ -136,16 +150,24 @@ def export_lerobot(demos: Iterable[Any], folder: str | os.PathLike, *, robot_typ
             if labelled:
                 arrays["step_label"] = pa.array(list(d.step_labels) if d.step_labels is not None else [None] * len(d),
                                                 pa.string())
+            if posed:
+                arrays[POSE] = pa.FixedSizeListArray.from_arrays(pa.array(d.poses.reshape(-1), pa.float64()), 3) \
+                    if d.poses is not None else pa.nulls(len(d), pa.list_(pa.float64(), 3))
             path = tmp / DATA_PATH.format(episode_chunk=e // CHUNKS_SIZE, episode_index=e)
             path.parent.mkdir(parents=True, exist_ok=True)
             pq.write_table(pa.table(arrays), path)
             episodes.append({"episode_index": e, "tasks": [d.label], "length": len(d),
-                             "hpsl": {"step_labels": d.step_labels is not None}})
-            episode_stats.append({"episode_index": e, "stats": {
-                name: _stats(columns[name].reshape(len(d), -1)) for name in (*_FLOATS, "timestamp", *_INTS)}})
+                             "hpsl": {"step_labels": d.step_labels is not None, "poses": d.poses is not None,
+                                      "timestamps": d.timestamps is not None, **d.metadata()}})
+            stats = {name: _stats(columns[name].reshape(len(d), -1)) for name in (*_FLOATS, "timestamp", *_INTS)}
+            if d.poses is not None:
+                stats[POSE] = _stats(d.poses)
+            episode_stats.append({"episode_index": e, "stats": stats})
             index += len(d)
         every = {name: np.concatenate([_frames(d, e, 0, 0)[name].reshape(len(d), -1) for e, d in enumerate(demos)])
                  for name in (*_FLOATS, "timestamp")}
+        if posed:  # over the frames that have a pose
+            every[POSE] = np.concatenate([d.poses for d in demos if d.poses is not None])
         info = {"codebase_version": CODEBASE_VERSION, "robot_type": robot_type,
                 "total_episodes": len(demos), "total_frames": index, "total_tasks": len(tasks),
                 "total_videos": 0, "total_chunks": (len(demos) - 1) // CHUNKS_SIZE + 1,
@@ -175,22 +197,36 @@ def _write_lines(path: Path, rows: list[Any]) -> None:
     path.write_text("".join(json.dumps(r, allow_nan=False) + "\n" for r in rows), encoding="utf-8")
 
 
-def _read_json(path: Path) -> Any:
-    if not path.is_file():
+def _read(path: Path) -> bytes:
+    from hpsl.psl._io import load_cap
+
+    if not path.exists():
         raise FileFormatError(f"{path} is missing: not a LeRobot-style dataset folder")
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FileFormatError(f"{path}: not valid JSON ({exc})") from exc
+    return read_bytes(path, load_cap(), "file of a LeRobot-style dataset")
+
+
+def _read_json(path: Path) -> Any:
+    return loads_json(_read(path), str(path))
 
 
 def _read_lines(path: Path) -> list[Any]:
-    if not path.is_file():
-        raise FileFormatError(f"{path} is missing: not a LeRobot-style dataset folder")
+    data = _read(path)
     try:
-        return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FileFormatError(f"{path}: not valid JSON lines ({exc})") from exc
+        lines = data.decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"{path} is not UTF-8 text: {exc}") from None
+    return [loads_json(line, f"{path} line {k + 1}") for k, line in enumerate(lines) if line.strip()]
+
+
+def _read_table(path: Path, pq: Any) -> Any:
+    import pyarrow as pa
+
+    data = _read(path)
+    try:
+        return pq.read_table(pa.BufferReader(data))
+    except (pa.ArrowException, OSError, ValueError, TypeError, KeyError, IndexError, NotImplementedError,
+            MemoryError) as exc:
+        raise FileFormatError(f"{path} is not a readable Parquet file: {type(exc).__name__}: {exc}") from None
 
 
 def import_lerobot(folder: str | os.PathLike) -> list[Any]:
@@ -204,10 +240,11 @@ def import_lerobot(folder: str | os.PathLike) -> list[Any]:
         A file is missing, malformed or inconsistent with ``meta/info.json``, or the
         dataset was not written by hpsl (it has no event layout to rebuild events from).
     """
-    from hpsl.demos import Demonstration
+    from hpsl.demos import Demonstration, metadata_from_json
+    from hpsl.psl._io import MALFORMED
     from hpsl.robots.base import EventLayout
 
-    _, pq = _pyarrow()
+    pa, pq = _pyarrow()
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(2, "No such dataset folder", str(folder))
@@ -218,22 +255,38 @@ def import_lerobot(folder: str | os.PathLike) -> list[Any]:
                              "written by hpsl.lerobot.export_lerobot, so its events cannot be rebuilt")
         layout = EventLayout.from_json(info["hpsl"]["layout"])
         rate = info["hpsl"]["rate"]
-        tasks = {row["task_index"]: row["task"] for row in _read_lines(folder / "meta" / "tasks.jsonl")}
+        tasks = {}
+        for row in _read_lines(folder / "meta" / "tasks.jsonl"):
+            if not isinstance(row, dict) or not isinstance(row.get("task_index"), int) \
+                    or not isinstance(row.get("task"), str):
+                raise ValueError(f"tasks.jsonl: each line needs a whole task_index and a text task, got {row!r}")
+            tasks[row["task_index"]] = row["task"]
         episodes = _read_lines(folder / "meta" / "episodes.jsonl")
         template = info.get("data_path", DATA_PATH)
         if not isinstance(template, str):
             raise ValueError(f"data_path must be a string, got {template!r}")
+        import string
+
+        fields = {f for _, f, _, _ in string.Formatter().parse(template) if f is not None}
+        if not fields <= {"episode_chunk", "episode_index"}:  # no attribute or item look-ups
+            raise ValueError(f"data_path {template!r} may name only {{episode_chunk}} and {{episode_index}}")
         if info.get("total_episodes") != len(episodes):
             raise ValueError(f"info.json says {info.get('total_episodes')!r} episodes, episodes.jsonl lists {len(episodes)}")
-        chunk = int(info.get("chunks_size", CHUNKS_SIZE))
+        chunk = info.get("chunks_size", CHUNKS_SIZE)
+        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+            raise ValueError(f"chunks_size must be a positive whole number, got {chunk!r}")
         k, out, index = layout.n_action, [], 0
         for e, entry in enumerate(episodes):
+            if not isinstance(entry, dict):
+                raise ValueError(f"episodes.jsonl line {e} is not an object")
             if entry.get("episode_index") != e:
                 raise ValueError(f"episodes.jsonl line {e} is episode {entry.get('episode_index')!r}, expected {e}")
             path = folder / template.format(episode_chunk=e // chunk, episode_index=e)
-            if not path.is_file():
+            if folder.resolve() not in path.resolve().parents:
+                raise ValueError(f"data_path {template!r} leads out of the dataset folder")
+            if not path.exists():
                 raise ValueError(f"episode {e}: {path.relative_to(folder)} is missing")
-            table = pq.read_table(path)
+            table = _read_table(path, pq)
             n = entry.get("length")
             if table.num_rows != n:
                 raise ValueError(f"episode {e}: {table.num_rows} frames, episodes.jsonl says {n!r}")
@@ -250,21 +303,37 @@ def import_lerobot(folder: str | os.PathLike) -> list[Any]:
             label = tasks[next(iter(task_ids))]
             if entry.get("tasks") != [label]:
                 raise ValueError(f"episode {e}: episodes.jsonl names tasks {entry.get('tasks')!r}, the frames {label!r}")
+            mine = entry.get("hpsl", {})
+            if not isinstance(mine, dict):
+                raise ValueError(f"episode {e}: the 'hpsl' entry of episodes.jsonl is not an object")
+            flags = {}
+            for name in ("step_labels", "poses", "timestamps"):  # poses and timestamps: absent before they were
+                flags[name] = mine.get(name, False)
+                if not isinstance(flags[name], bool):
+                    raise ValueError(f"episode {e}: 'hpsl' '{name}' must be true or false, got {flags[name]!r}")
             steps = None
-            if entry.get("hpsl", {}).get("step_labels"):
+            if flags["step_labels"]:
                 if "step_label" not in table.column_names:
                     raise ValueError(f"episode {e}: the step_label column is missing")
                 steps = table.column("step_label").to_pylist()
                 if any(not isinstance(s, str) for s in steps):
                     raise ValueError(f"episode {e}: step_label holds empty entries")
-            out.append(Demonstration(label=label, events=np.concatenate([previous, state], axis=1),
-                                     layout=layout, rate=rate, step_labels=steps))
+            poses = _matrix(table, POSE, n, 3, e) if flags["poses"] else None
+            timestamps = _column(table, "timestamp", e) if flags["timestamps"] else None
+            if timestamps is not None and timestamps.dtype != np.float64:
+                raise ValueError(f"episode {e}: column 'timestamp' must be float64, got {timestamps.dtype}")
+            try:
+                out.append(Demonstration(label=label, events=np.concatenate([previous, state], axis=1),
+                                         layout=layout, rate=rate, step_labels=steps, poses=poses,
+                                         timestamps=timestamps, **metadata_from_json(mine)))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"episode {e}: {exc}") from exc
             index += n
         if info.get("total_frames") != index:
             raise ValueError(f"info.json says {info.get('total_frames')!r} frames, the episodes hold {index}")
     except FileFormatError:
         raise
-    except (KeyError, TypeError, ValueError, AttributeError, OSError) as exc:
+    except (*MALFORMED, OSError, pa.ArrowException) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise FileFormatError(f"{folder}: inconsistent LeRobot-style dataset: {message}") from exc
     return out

@@ -192,6 +192,7 @@ class _Recorder:
         self.events = [first_event]
         self.labels = [first_label]
         self.poses = [env.pose]
+        self.times = [env.time]
         delay = int(round(imperfection.reaction_delay / env.dt))
         self.seen = deque([env.pose], maxlen=delay + 1)  # what the teacher perceives
         self.err_v = 0.0
@@ -228,6 +229,7 @@ class _Recorder:
         self.events.append(event)
         self.labels.append(label)
         self.poses.append(self.env.pose)
+        self.times.append(self.env.time)
         self.seen.append(self.poses[-1])
         return event
 
@@ -276,6 +278,11 @@ class Teacher:
         one demonstration reproducible on its own; without it the teacher's seed
         stream continues. Objects left in the world by an earlier demonstration are
         removed first, then the behavior's own objects placed.
+
+        The demonstration records the true pose and the time of every event, the
+        world's name, the start asked for (a name; ``None`` for a pose), the pose it
+        started at, and its random stream as ``seed`` and ``spawn_key`` (``None`` when
+        the teacher was made without a seed).
         """
         ss = np.random.SeedSequence(seed) if seed is not None else self._seeds.spawn(1)[0]
         rng = np.random.default_rng(ss)
@@ -294,8 +301,15 @@ class Teacher:
         for segment in behavior.script:
             self._play(segment, rec)
         self.last_poses = np.array(rec.poses)
+        asked = behavior.starts[0] if start is None else start
+        entropy = ss.entropy  # an int for a teacher or demonstration seeded with one
+        seeded = isinstance(entropy, (int, np.integer)) and 0 <= entropy < 2 ** 64
         return Demonstration(label=behavior.name, events=np.array(rec.events),
-                             layout=env.layout, rate=1.0 / env.dt, step_labels=rec.labels)
+                             layout=env.layout, rate=1.0 / env.dt, step_labels=rec.labels,
+                             poses=self.last_poses, timestamps=np.array(rec.times),
+                             world=env.description.name, start=asked if isinstance(asked, str) else None,
+                             start_pose=pose, seed=int(entropy) if seeded else None,
+                             spawn_key=ss.spawn_key if seeded else ())
 
     def demonstrations(self, behavior: Behavior, n: int = 10,
                        seed: int | None = None) -> list[Demonstration]:

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 from typing import Any, Iterable, Protocol, Sequence, TextIO
 
+import attrs
 import numpy as np
 
 from hpsl.demos import Demonstration, load_demonstrations, rescue_demonstrations, save_demonstrations
@@ -229,11 +230,14 @@ def teleoperate(env: Any, keys: KeySource, label: str = "teleop", max_seconds: f
 
     With ``realtime`` each control period waits for keys for its full duration, as a
     person needs; without, periods run back to back (scripted keys). Ctrl-C ends the
-    drive like ``q``: what was driven is returned, not lost.
+    drive like ``q``: what was driven is returned, not lost. The demonstration records
+    the robot's pose and the time at every event, the world's name, ``start`` (when a
+    name), the start pose and ``seed`` (the sensor noise's).
     """
     steps = _control_periods(max_seconds, env.dt)
     pad = Joypad(env.robot)
     events = [env.reset(seed=seed, start=start)]
+    poses, times = [env.pose], [env.time]
     if stream is not None:
         stream.log(0, events[0])
     next_tick = time.monotonic()
@@ -246,6 +250,8 @@ def teleoperate(env: Any, keys: KeySource, label: str = "teleop", max_seconds: f
             next_tick += env.dt
             event = env.step(pad.command())
             events.append(event)
+            poses.append(env.pose)
+            times.append(env.time)
             if stream is not None:
                 stream.log(step, event)
             if status is not None:
@@ -257,8 +263,13 @@ def teleoperate(env: Any, keys: KeySource, label: str = "teleop", max_seconds: f
         pass  # Ctrl-C finishes the drive; the events so far are the demonstration
     if status is not None:
         status.write("\n")
-    return Demonstration(label=label, events=np.array(events), layout=env.layout,
-                         rate=1.0 / env.dt, step_labels=(label,) * len(events))
+    n = min(len(events), len(poses), len(times))  # Ctrl-C may fall between the three appends
+    if start is None and env.description.starts:  # reset's default: the world's first start
+        start = env.description.starts[0].name
+    return Demonstration(label=label, events=np.array(events[:n]), layout=env.layout,
+                         rate=1.0 / env.dt, step_labels=(label,) * n, poses=np.array(poses[:n]),
+                         timestamps=np.array(times[:n]), world=env.description.name,
+                         start=start if isinstance(start, str) else None, start_pose=poses[0], seed=seed)
 
 
 # -- command line ---------------------------------------------------------------------------
@@ -439,6 +450,8 @@ def run(args: argparse.Namespace, keys: KeySource | None = None,
             stream.close()
         _error(str(exc))
         return 2
+    if demo.seed is None:  # the environment's sensor noise was seeded with --seed when it was built
+        demo = attrs.evolve(demo, seed=args.seed)
     code = _save(demo, earlier, args.out)  # saved first: closing the stream may fail or wait
     if stream is not None:
         problem = stream.close()

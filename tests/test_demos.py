@@ -143,3 +143,128 @@ def test_step_labels_with_control_characters_are_refused():
     with pytest.raises(ValueError, match=r"step label 0 .* control character"):
         Demonstration("x", np.zeros((2, 22)), KompaiLike().layout, 20.0,
                       step_labels=["a\x00", "b"])
+
+
+# ------------------------------------------------------------------ poses, timestamps, world, start, seed
+def _posed(label="ToTV", t=6, seed=0):
+    rng = np.random.default_rng(seed)
+    layout = KheperaLike().layout
+    return Demonstration(label, rng.normal(size=(t, layout.dim)), layout, 10.0,
+                         poses=rng.normal(size=(t, 3)) / 3.0, timestamps=np.cumsum(rng.uniform(0.05, 0.15, t)),
+                         world="corridor", start="start", start_pose=(0.1 / 3.0, 0.2, -1.0),
+                         seed=2 ** 64 - 1, spawn_key=(3, 0))
+
+
+def test_poses_timestamps_and_where_it_started_round_trip_exactly(tmp_path):
+    demos = [_posed(), _demo("Wake", 7, seed=1, labels=False), _posed("Load", 3, seed=2)]
+    back = load_demonstrations(save_demonstrations(tmp_path / "d.npz", demos))
+    assert back == demos
+    assert back[0].poses.tobytes() == demos[0].poses.tobytes() and back[0].poses.dtype == np.float64
+    assert back[0].timestamps.tobytes() == demos[0].timestamps.tobytes()
+    assert (back[0].world, back[0].start, back[0].start_pose, back[0].seed, back[0].spawn_key) == \
+        ("corridor", "start", (0.1 / 3.0, 0.2, -1.0), 2 ** 64 - 1, (3, 0))
+    # a demonstration without them keeps them absent
+    assert (back[1].poses, back[1].timestamps, back[1].world, back[1].start, back[1].start_pose, back[1].seed,
+            back[1].spawn_key) == (None, None, None, None, None, None, ())
+    np.testing.assert_array_equal(back[1].times, np.arange(7) / 20.0)
+    assert back[0].times is back[0].timestamps
+    # the record is read-only and a changed field makes another demonstration
+    with pytest.raises(ValueError):
+        back[0].poses[0, 0] = 1.0
+    import attrs
+
+    assert attrs.evolve(back[0], seed=5) != demos[0] and attrs.evolve(back[0], poses=None) != demos[0]
+
+
+def test_a_file_from_before_poses_loads_with_them_absent():
+    """tests/data/demonstrations-v1.npz was written by hpsl at ce080ba (format version 1)."""
+    from pathlib import Path
+
+    rng = np.random.default_rng(11)
+    layout = KheperaLike().layout
+    expected = [Demonstration("Load", rng.normal(size=(6, layout.dim)), layout, 10.0,
+                              step_labels=["load"] * 3 + ["corridor"] * 3),
+                Demonstration("Unload", rng.normal(size=(4, layout.dim)), layout, 10.0)]
+    back = load_demonstrations(Path(__file__).parent / "data" / "demonstrations-v1.npz")
+    assert back == expected and all(d.poses is None and d.seed is None and d.world is None for d in back)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(poses=np.zeros((4, 3))), "4 poses for 5 events"),
+    (dict(poses=np.zeros((5, 2))), r"poses must be a \(T, 3\) array"),
+    (dict(poses=np.full((5, 3), np.inf)), "poses hold NaN or inf"),
+    (dict(timestamps=np.arange(4.0)), "4 timestamps for 5 events"),
+    (dict(timestamps=np.array([0, 1, 1, 2, 3.0])), "timestamps must increase strictly"),
+    (dict(timestamps=np.array([0, 1, 2, 3, np.nan])), "timestamps hold NaN or inf"),
+    (dict(timestamps=np.zeros((5, 1))), r"timestamps must be a \(T,\) array"),
+    (dict(world=""), "world must be a non-empty string"),
+    (dict(world=3), "world must be a non-empty string"),
+    (dict(start="a\nb"), "start 'a\\\\nb' holds a control character"),
+    (dict(start_pose=(1.0, 2.0)), "start_pose must be three numbers"),
+    (dict(start_pose="abc"), "start_pose must be three numbers"),
+    (dict(start_pose=(1.0, 2.0, np.nan)), "start_pose must be finite"),
+    (dict(seed=-1), r"seed must be a whole number in \[0, 2\*\*64\)"),
+    (dict(seed=2 ** 64), r"seed must be a whole number"),
+    (dict(seed=True), r"seed must be a whole number"),
+    (dict(seed=1.0), r"seed must be a whole number"),
+    (dict(seed=1, spawn_key=(1, -2)), "a spawn_key entry must be a whole number"),
+    (dict(seed=1, spawn_key="12"), "spawn_key must be a sequence"),
+    (dict(spawn_key=(1,)), "a spawn_key needs a seed"),
+])
+def test_bad_poses_and_metadata_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        Demonstration("x", np.zeros((5, 22)), KompaiLike().layout, 20.0, **kwargs)
+
+
+def test_events_on_change_keeps_the_poses_and_times_of_the_events_it_keeps():
+    layout = KheperaLike().layout
+    ev = np.zeros((6, layout.dim))
+    ev[2, 0] = ev[3, 0] = 1.0  # the action changes at 2 and back at 4
+    ev[4:, 0] = 0.0
+    d = Demonstration("x", ev, layout, 10.0, poses=np.arange(18.0).reshape(6, 3), timestamps=np.arange(6) * 0.1,
+                      world="room", start="a", start_pose=(0.0, 1.0, 2.0), seed=7, spawn_key=(1,))
+    kept = events_on_change(d, keep_last=True)
+    np.testing.assert_array_equal(kept.poses, d.poses[[0, 2, 4, 5]])
+    np.testing.assert_array_equal(kept.timestamps, d.timestamps[[0, 2, 4, 5]])
+    assert (kept.world, kept.start, kept.start_pose, kept.seed, kept.spawn_key) == ("room", "a", (0.0, 1.0, 2.0), 7, (1,))
+
+
+_POSED = dict(_ENTRY, poses=True, timestamps=True)
+
+
+@pytest.mark.parametrize("entry, arrays, message", [
+    (dict(_ENTRY, poses="yes"), {}, r"demonstration 0: 'poses' must be true or false, got 'yes'"),
+    (_POSED, {"timestamps_0": np.arange(2.0)}, r"array 'poses_0' is missing"),
+    (_POSED, {"poses_0": np.zeros((2, 3), np.float32), "timestamps_0": np.arange(2.0)},
+     r"'poses_0' must be 2-D float64"),
+    (_POSED, {"poses_0": np.zeros((2, 4)), "timestamps_0": np.arange(2.0)}, r"demonstration 0: poses must be a \(T, 3\)"),
+    (_POSED, {"poses_0": np.zeros((2, 3)), "timestamps_0": np.zeros(2)}, r"demonstration 0: .*increase strictly"),
+    (_ENTRY, {"poses_0": np.zeros((2, 3))}, r"\['poses_0'\] belong to no demonstration"),
+    (dict(_ENTRY, seed="12"), {}, r"demonstration 0: seed must be a whole number"),
+    (dict(_ENTRY, seed=3.0), {}, r"demonstration 0: seed must be a whole number"),
+    (dict(_ENTRY, start_pose={"x": 1, "y": 2, "h": 3}), {}, r"demonstration 0: start_pose must be three numbers"),
+    (dict(_ENTRY, world=["apartment"]), {}, r"demonstration 0: world must be a non-empty string"),
+    (dict(_ENTRY, spawn_key=[1]), {}, r"demonstration 0: .*a spawn_key needs a seed"),
+])
+def test_bad_poses_or_metadata_in_a_file_are_named(tmp_path, entry, arrays, message):
+    meta = {"count": 1, "demonstrations": [entry]}
+    path = save_arrays(tmp_path / "f.npz", "Demonstrations", 2, meta, {"events_0": np.zeros((2, 22)), **arrays})
+    with pytest.raises(FileFormatError, match=message):
+        load_demonstrations(path)
+
+
+def test_a_file_with_poses_survives_a_seeded_fuzz(tmp_path):
+    from hpsl._mutate import mutants
+
+    original = save_demonstrations(tmp_path / "d.npz", [_posed(), _posed("Load", 3, seed=2)]).read_bytes()
+    target, refused, escaped = tmp_path / "mutant.npz", 0, []
+    for i, (family, data) in enumerate(mutants(original, 120, seed=5)):
+        target.write_bytes(data)
+        try:
+            load_demonstrations(target)
+        except FileFormatError:
+            refused += 1
+        except Exception as exc:  # noqa: BLE001 - what the fuzz looks for
+            escaped.append(f"mutant {i} ({family}): {type(exc).__name__}: {exc}"[:300])
+    assert not escaped, "\n".join(escaped)
+    assert refused > 60

@@ -174,3 +174,42 @@ def test_to_tv_reaches_the_tv_from_every_start(flat):
     for start in behavior.starts:
         teacher.demonstrate(behavior, start=start)
         assert flat.description.region("1").contains(*flat.pose[:2]), start
+
+
+def test_a_demonstration_records_where_and_when_and_its_seed(flat):
+    behavior = apartment_behaviors()["ToTV"]
+    teacher = Teacher(flat, seed=1)
+    demo = teacher.demonstrate(behavior, start="4")
+    # the true pose at every event, the time of every event, the world, the start asked and the one used
+    assert np.array_equal(demo.poses, teacher.last_poses)
+    np.testing.assert_allclose(demo.timestamps, np.arange(len(demo)) * 0.05, atol=1e-9)
+    assert (demo.world, demo.start) == ("apartment", "4")
+    assert flat.description.region("4").contains(*demo.start_pose[:2])
+    assert np.array_equal(demo.poses[0], demo.start_pose)
+    # from the teacher's seed stream: SeedSequence(1, spawn_key=(0,)); the next one is (1,)
+    assert (demo.seed, demo.spawn_key) == (1, (0,))
+    assert teacher.demonstrate(behavior, start="4").spawn_key == (1,)
+    # given a seed: that seed, and it records the same demonstration again, on a fresh teacher too
+    again = teacher.demonstrate(behavior, start="5", seed=77)
+    assert (again.seed, again.spawn_key, again.start) == (77, (), "5")
+    assert Teacher(flat, seed=9).demonstrate(behavior, start=again.start, seed=again.seed) == again
+    # a pose as start: no start name, the pose itself
+    x, y = flat.description.region("4").center
+    posed = teacher.demonstrate(behavior, start=(x, y, 0.5), seed=3)
+    assert posed.start is None and posed.start_pose == (x, y, 0.5)
+    # a teacher without a seed cannot say how to draw it again
+    assert Teacher(flat).demonstrate(behavior, start="4").seed is None
+
+
+def test_recording_poses_and_seeds_left_the_trajectories_as_they_were():
+    """The events of two fake-world demonstrations hash as they did at ce080ba, before the
+    teacher recorded poses, timestamps, world, start and seed (the new fields are records only)."""
+    import hashlib
+
+    teacher = Teacher(FakeWorld(apartment(), seed=0), seed=0)
+    behaviors = apartment_behaviors()
+    digest = hashlib.sha256()
+    for demo in (teacher.demonstrate(behaviors["ToTV"], start="4", seed=11), teacher.demonstrate(behaviors["Wake"])):
+        digest.update(demo.events.tobytes())
+    assert digest.hexdigest() == "9ba78b3730f7b85d88cce2e5a241b8f5cf613e882c1429b0c4fae401d630d7e2", \
+        "the teacher's trajectories changed"

@@ -40,6 +40,11 @@ def test_scripted_keys_drive_the_robot_and_record_a_demonstration():
     assert np.all(demo.actions[5:25, 0] == 0.4) and np.all(demo.actions[25:, 0] == 0)
     assert env.pose[0] == pytest.approx(1.0 + 0.05 * (0.1 + 0.2 + 0.3 + 0.4 * 21), abs=1e-9)
     assert demo.step_labels == ("forward",) * len(demo)
+    # where the robot was at every event, and when
+    assert demo.poses.shape == (len(demo), 3) and np.array_equal(demo.poses[-1], env.pose)
+    np.testing.assert_allclose(demo.poses[0], [1.0, 2.0, 0.0])
+    np.testing.assert_allclose(demo.timestamps, np.arange(len(demo)) * env.dt, atol=1e-12)
+    assert (demo.world, demo.start, demo.start_pose, demo.seed) == ("room", None, (1.0, 2.0, 0.0), None)
 
 
 def test_q_ends_the_recording_early():
@@ -54,6 +59,8 @@ def test_run_records_to_a_file_and_appends(tmp_path, capsys):
     assert run(_args(tmp_path, "--world", "room", "--sim", "fake", "--keys", "ww...")) == 0
     demos = load_demonstrations(tmp_path / "demos.npz")
     assert [d.label for d in demos] == ["turn", "teleop"]
+    assert [(d.world, d.start, d.seed) for d in demos] == [("room", "middle", 0)] * 2  # the room's first start
+    assert demos[0].poses.shape == (14, 3) and demos[0].start_pose == tuple(demos[0].poses[0])
     assert len(demos[0]) == 14 and demos[0].actions[-1, 1] == pytest.approx(3 * 1.2 / 8)
     assert "holds 2 demonstration(s)" in capsys.readouterr().out
 

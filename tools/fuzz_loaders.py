@@ -64,7 +64,10 @@ def _demos():
     layout = KompaiLike().layout
     rng = np.random.default_rng(1)
     return [Demonstration("a", rng.normal(size=(5, layout.dim)), layout, 20.0),
-            Demonstration("b", rng.normal(size=(4, layout.dim)), layout, 10.0, step_labels=list("wxyz"))]
+            Demonstration("b", rng.normal(size=(4, layout.dim)), layout, 10.0, step_labels=list("wxyz")),
+            Demonstration("c", rng.normal(size=(3, layout.dim)), layout, 20.0, poses=rng.normal(size=(3, 3)),
+                          timestamps=[0.0, 0.05, 0.1], world="apartment", start="2", start_pose=(1.0, 2.0, 0.5),
+                          seed=7, spawn_key=(1,))]
 
 
 def fuzz_one(load, original: bytes, path: Path, n: int, seed: int, structural, problems: list,

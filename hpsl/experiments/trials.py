@@ -402,8 +402,7 @@ def _demo_task(task: tuple) -> dict[str, Any]:
         _TEACHERS.clear()
         teacher = _TEACHERS[key] = Teacher(make_world(sim, _description(world), world_seed), seed=world_seed)
     d = teacher.demonstrate(behavior, start=start, seed=demo_seed)
-    return {"label": d.label, "events": d.events, "layout": d.layout, "rate": d.rate,
-            "step_labels": d.step_labels}
+    return {f.name: getattr(d, f.name) for f in attrs.fields(type(d))}  # every field, poses and seed too
 
 
 def default_workers() -> int:
@@ -574,5 +573,4 @@ def demonstrate(behaviors: Mapping[str, Any], n: int, *, seed: int, sim: str = "
             tasks.append((sim, world, name, start, demo_seed, seed, send))
     raw = _map(_demo_task, tasks, executor=executor, workers=workers, engine=engine,
                progress=_Progress("demonstrations", len(tasks), progress, None))
-    return [Demonstration(label=r["label"], events=r["events"], layout=r["layout"], rate=r["rate"],
-                          step_labels=r["step_labels"]) for r in raw]
+    return [Demonstration(**r) for r in raw]

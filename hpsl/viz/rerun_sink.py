@@ -11,6 +11,10 @@ simulated time). Entities:
 ``match/<layer>/<context>``, ``responsibility/<layer>/<context>``
     Bottom-up matches and ``λ`` per context; ``responsibility/<layer>/dominant``
     is a text event each time the dominant context (or the predicted next one) changes.
+``state/<layer>``, ``state/driving``
+    State lanes: the dominant context of each layer and the module that drives, with
+    fixed colours (a static ``StateConfiguration``): a context in the colour of its
+    ``λ`` and match lines (:mod:`hpsl.viz.colors`).
 ``command/<module>/<dim>``, ``command/<module>/chosen``, ``forward/<module>/error``
     Commands, the arbiter's choice when it changes, the forward model's RMS miss.
 ``world/robot``, ``world/heading``, ``world/path``, ``world/scan``, ``world/bumps``
@@ -38,12 +42,13 @@ import attrs
 import numpy as np
 
 from hpsl.bus import Message, Topic
+from hpsl.viz import colors as _colors
 from hpsl.errors import require
 from hpsl.layers.base import RunInfo
-from hpsl.layers.messages import (Command, ContextMatch, EventPrediction, ExpectedObservation, LaserScan,
-                                  Responsibility, RobotEvent, RobotPose)
+from hpsl.layers.messages import (UNDECIDED, Command, ContextMatch, EventPrediction, ExpectedObservation,
+                                  LaserScan, Responsibility, RobotEvent, RobotPose)
 
-__all__ = ["RerunSink", "default_blueprint"]
+__all__ = ["RerunSink", "default_blueprint", "log_map"]
 
 
 def _rerun() -> Any:
@@ -51,9 +56,8 @@ def _rerun() -> Any:
 
 
 #: One fixed colour per context, in the order a sink first meets the context names: the same
-#: behavior has the same colour in the responsibility, match and state views (Tableau 10).
-PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-           (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+#: behavior has the same colour in the responsibility and match plots and the state lanes.
+PALETTE = _colors.PALETTE
 
 
 _BLUEPRINT_STREAMS: dict[str, Any] = {}
@@ -188,6 +192,29 @@ def wiring_graph(dot: str) -> tuple[list[str], list[str], list[tuple[str, str]],
     return nodes, labels, edges, np.array(positions, dtype=float).reshape(-1, 2)
 
 
+def log_map(recording: Any, world: Any) -> None:
+    """The world's boxes as outlines (``world/map/boxes``) and its named areas as labelled
+    rectangles (``world/map/areas``), static, on ``recording``."""
+    rr = _rerun()
+    colors = {"wall": (150, 150, 150), "furniture": (170, 120, 60), "object": (60, 140, 200)}
+    outlines, outline_colors = [], []
+    for box in getattr(world, "boxes", ()):
+        c, s = np.cos(box.yaw), np.sin(box.yaw)
+        hx, hy = box.size[0] / 2, box.size[1] / 2
+        local = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy)])
+        outlines.append(local @ np.array([[c, s], [-s, c]]) + np.asarray(box.center))
+        outline_colors.append(colors.get(box.kind, (150, 150, 150)))
+    if outlines:
+        recording.log("world/map/boxes", rr.LineStrips2D(outlines, colors=outline_colors), static=True)
+    regions = tuple(getattr(world, "regions", ()))
+    if regions:
+        mins = np.array([r.min for r in regions], dtype=float)
+        sizes = np.array([r.max for r in regions], dtype=float) - mins
+        labels = [f"{r.name} {r.label}".strip() for r in regions]
+        recording.log("world/map/areas", rr.Boxes2D(mins=mins, sizes=sizes, labels=labels, colors=(90, 170, 90)),
+                      static=True)
+
+
 class _Series:
     """Buffered rows of one entity: ticks and values (scalars or point batches)."""
 
@@ -281,7 +308,8 @@ class RerunSink:
         self._pose: np.ndarray | None = None
         self._last_text: dict[str, str] = {}
         self._state: dict[str, str] = {}
-        self._colors: dict[str, tuple[int, int, int]] = {}
+        self._colors = _colors.BehaviorColors()
+        self._lanes: dict[str, tuple[str, ...]] = {}  # state lane -> the values its colours were sent for
         self._styled: set[str] = set()
         self._laser: np.ndarray | None = None
         self._last_flush = 0
@@ -337,9 +365,14 @@ class RerunSink:
         self.recording.log("stack/graph", rr.GraphEdges(edges, graph_type="directed"), static=True)
 
     def _color(self, context: str) -> tuple[int, int, int]:
-        if context not in self._colors:
-            self._colors[context] = PALETTE[len(self._colors) % len(PALETTE)]
-        return self._colors[context]
+        return self._colors(context)
+
+    def _lane_colors(self, entity: str, values: tuple[str, ...], colors: list[tuple[int, int, int]]) -> None:
+        """Fix the colour of each value of the state lane ``entity`` (static; re-sent when a value is new)."""
+        if self._lanes.get(entity) == values:
+            return
+        self._lanes[entity] = values
+        self.recording.log(entity, self._rr.StateConfiguration(values=list(values), colors=colors), static=True)
 
     def _style(self, entity: str, color: tuple[int, int, int], name: str) -> None:
         """A series' fixed colour and legend name (static, once per entity)."""
@@ -348,26 +381,7 @@ class RerunSink:
             self.recording.log(entity, self._rr.SeriesLines(colors=[color], names=[name]), static=True)
 
     def _log_map(self, world: Any) -> None:
-        """The world's boxes as outlines and its named areas as labelled rectangles (static)."""
-        rr = self._rr
-        colors = {"wall": (150, 150, 150), "furniture": (170, 120, 60), "object": (60, 140, 200)}
-        outlines, outline_colors = [], []
-        for box in getattr(world, "boxes", ()):
-            c, s = np.cos(box.yaw), np.sin(box.yaw)
-            hx, hy = box.size[0] / 2, box.size[1] / 2
-            local = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy)])
-            outlines.append(local @ np.array([[c, s], [-s, c]]) + np.asarray(box.center))
-            outline_colors.append(colors.get(box.kind, (150, 150, 150)))
-        if outlines:
-            self.recording.log("world/map/boxes", rr.LineStrips2D(outlines, colors=outline_colors),
-                               static=True)
-        regions = tuple(getattr(world, "regions", ()))
-        if regions:
-            mins = np.array([r.min for r in regions], dtype=float)
-            sizes = np.array([r.max for r in regions], dtype=float) - mins
-            labels = [f"{r.name} {r.label}".strip() for r in regions]
-            self.recording.log("world/map/areas", rr.Boxes2D(mins=mins, sizes=sizes, labels=labels,
-                                                             colors=(90, 170, 90)), static=True)
+        log_map(self.recording, world)
 
     def on_message(self, topic: Topic, message: Message) -> None:
         if self._closed:
@@ -477,7 +491,10 @@ class RerunSink:
             if m.predicted_next:
                 text += f" (next: {m.predicted_next})"
             self._text(f"responsibility/{m.source}/dominant", m.tick, text)
-            self._state_change(f"state/{m.source}", m.tick, m.dominant)
+            lane = f"state/{m.source}"
+            self._lane_colors(lane, (*m.contexts, UNDECIDED),
+                              [self._color(c) for c in m.contexts] + [_colors.UNDECIDED_COLOR])
+            self._state_change(lane, m.tick, m.dominant)
 
     def _on_command(self, m: Command) -> None:
         n = len(m.command)
@@ -485,8 +502,12 @@ class RerunSink:
         if m.chosen:
             # which module drives: a state lane, and a DEBUG text kept apart from the context changes
             self._text(f"command/{m.source}/chosen", m.tick, f"{m.source}: {m.chosen}", level="DEBUG")
-            self._state_change("state/driving" if m.source == "arbiter" else f"state/driving_{m.source}",
-                               m.tick, m.chosen)
+            lane = "state/driving" if m.source == "arbiter" else f"state/driving_{m.source}"
+            known = self._lanes.get(lane, ())
+            if m.chosen not in known:
+                values = (*known, m.chosen)
+                self._lane_colors(lane, values, [_colors.module_color(v) for v in values])
+            self._state_change(lane, m.tick, m.chosen)
 
     def _state_change(self, entity: str, tick: int, state: str) -> None:
         if self._state.get(entity) == state:

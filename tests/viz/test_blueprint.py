@@ -12,6 +12,7 @@ from hpsl.modules import default_modules  # noqa: E402
 from hpsl.stack import Stack  # noqa: E402
 from hpsl.testing import record_demonstration  # noqa: E402
 from hpsl.viz import RerunSink, default_blueprint  # noqa: E402
+from hpsl.viz.colors import UNDECIDED_COLOR, BehaviorColors, module_color  # noqa: E402
 from hpsl.viz.rerun_sink import PALETTE, wiring_graph  # noqa: E402
 from hpsl.viz.rrd import read_recording  # noqa: E402
 from hpsl.worlds import FakeWorld, room  # noqa: E402
@@ -98,6 +99,14 @@ def test_a_run_records_what_the_views_show(tmp_path):
     assert [t for t, _ in states] == [0] + [t for t in range(1, 60) if dominant[t] != dominant[t - 1]]
     assert states[-1][1] == [dominant[-1]]
     assert {s[0] for _, s in rec.values("state/driving", "StateChange:state")} <= {"inverse", "fallback"}
+    # the state lanes in the same fixed colours: a behavior's lane colour is its λ line's
+    packed = [(r << 24) | (g << 16) | (b << 8) | 255 for r, g, b in (*PALETTE[:2], UNDECIDED_COLOR)]
+    assert rec.values("state/context", "StateConfiguration:values") == [(-1, ["wander", "circle", "undecided"])]
+    assert rec.values("state/context", "StateConfiguration:colors") == [(-1, packed)]
+    ((_, modules),) = rec.values("state/driving", "StateConfiguration:values")
+    ((_, colors),) = rec.values("state/driving", "StateConfiguration:colors")
+    assert set(modules) == {s[0] for _, s in rec.values("state/driving", "StateChange:state")}
+    assert colors == [(r << 24) | (g << 16) | (b << 8) | 255 for r, g, b in map(module_color, modules)]
     # the nearest laser range, observed and predicted
     ticks, nearest = rec.scalars("laser/nearest/observed")
     np.testing.assert_allclose(nearest, result.events[:, 2:].min(axis=1))
@@ -105,3 +114,12 @@ def test_a_run_records_what_the_views_show(tmp_path):
     # the wiring as graph nodes and directed edges
     ((_, nodes),) = rec.values("stack/graph", "GraphNodes:node_ids")
     assert nodes == list(stack.wiring.order)
+
+
+def test_each_behavior_keeps_the_colour_it_was_given_first():
+    colors = BehaviorColors(["ToTV", "Wake"])
+    assert [colors(n) for n in ("Wake", "ToKitchen", "ToTV")] == [PALETTE[1], PALETTE[2], PALETTE[0]]
+    assert colors.names == ("ToTV", "Wake", "ToKitchen") and "Serve" not in colors
+    eleven = BehaviorColors(str(k) for k in range(11))
+    assert eleven("10") == PALETTE[0]  # the palette repeats after ten behaviors
+    assert module_color("fallback") != module_color("inverse") == module_color("nearest")
