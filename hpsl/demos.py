@@ -295,9 +295,12 @@ def events_on_change(demo: Demonstration, eps: Sequence[float] | None = None, *,
     if keep_last and keep[-1] != len(ev) - 1:
         keep.append(len(ev) - 1)
     labels = None if demo.step_labels is None else [demo.step_labels[t] for t in keep]
-    return attrs.evolve(demo, events=ev[keep], step_labels=labels,
-                        poses=None if demo.poses is None else demo.poses[keep],
-                        timestamps=None if demo.timestamps is None else demo.timestamps[keep])
+    # any demonstration-like record will do (hpsl.testing's scripted ones have no poses)
+    poses, times = getattr(demo, "poses", None), getattr(demo, "timestamps", None)
+    return Demonstration(label=demo.label, events=ev[keep], layout=demo.layout, rate=demo.rate,
+                         step_labels=labels, poses=None if poses is None else np.asarray(poses)[keep],
+                         timestamps=None if times is None else np.asarray(times)[keep],
+                         **{name: getattr(demo, name) for name in METADATA if hasattr(demo, name)})
 
 
 def save_demonstrations(path: str | os.PathLike, demos: Iterable[Demonstration]) -> Path:

@@ -268,3 +268,14 @@ def test_a_file_with_poses_survives_a_seeded_fuzz(tmp_path):
             escaped.append(f"mutant {i} ({family}): {type(exc).__name__}: {exc}"[:300])
     assert not escaped, "\n".join(escaped)
     assert refused > 60
+
+
+def test_events_on_change_takes_any_demonstration_like_record():
+    from hpsl.testing import ScriptedDemonstration
+
+    layout = KheperaLike().layout
+    ev = np.zeros((4, layout.dim))
+    ev[2, 0] = 1.0
+    kept = events_on_change(ScriptedDemonstration("s", ev, layout, 10.0, step_labels=("a",) * 4))
+    assert isinstance(kept, Demonstration) and kept.poses is None and kept.seed is None
+    np.testing.assert_array_equal(kept.events, ev[[0, 2, 3]])
