@@ -11,8 +11,11 @@ The root level is what costs: nearly every hypothesis of a noisy robot library i
 root. Under ``min``/``product`` a grid index gives the candidate roots; under
 ``mean``/``rms`` with a match floor each root keeps a lower bound of its distance from
 the events seen (triangle inequality: the distance at its last evaluation, less how far
-the events moved since), so consecutive events skip most roots. Both are exact: a root
-left out cannot match; ``_reference_match`` is the plain scan the tests compare against.
+the events moved since), so consecutive events skip most roots. With numba (the
+``fast`` extra) one compiled pass replaces both: a lower bound of every root's
+distance from one byte per coordinate, then the exact float64 reduction of the few
+roots it leaves (``_kernels.root_scan``). All are exact: a root left out cannot match;
+``_reference_match`` is the plain scan the tests compare against.
 """
 
 from __future__ import annotations
@@ -54,8 +57,8 @@ _MARGIN = 1e-7
 _ROWWISE_FROM = 2048
 # A root level this large is scanned by the compiled kernel where numba is there.
 _COMPILED_FROM = 1024
-# The root bounds are re-based when the events have moved this far in all (bounds the
-# rounding error of the running sum).
+# The root bounds of the numpy path are re-based when the events have moved this far in
+# all (bounds the rounding error of the running sum).
 _REBASE_AT = 64.0
 
 
@@ -88,13 +91,13 @@ class _Cols:
 
     __slots__ = ("data", "n")
 
-    def __init__(self, dim: int, capacity: int = 64):
-        self.data = np.zeros((dim, capacity))
+    def __init__(self, dim: int, capacity: int = 64, dtype=np.float64):
+        self.data = np.zeros((dim, capacity), dtype=dtype)
         self.n = 0
 
     def append(self, col) -> int:
         if self.n == self.data.shape[1]:
-            grown = np.zeros((self.data.shape[0], 2 * self.n))
+            grown = np.zeros((self.data.shape[0], 2 * self.n), dtype=self.data.dtype)
             grown[:, : self.n] = self.data[:, : self.n]
             self.data = grown
         self.data[:, self.n] = col
@@ -103,6 +106,13 @@ class _Cols:
 
     def view(self) -> np.ndarray:
         return self.data[:, : self.n]
+
+
+def _cells(x: np.ndarray) -> np.ndarray:
+    """Grid cells (unit cells of scaled coordinates) as int64; coordinates beyond 2**60
+    are clipped first (clipping keeps neighbouring cells neighbours; a cast of a larger
+    float to int64 is undefined)."""
+    return np.floor(np.clip(x, -2.0 ** 60, 2.0 ** 60)).astype(np.int64)
 
 
 class _Level:
@@ -118,22 +128,26 @@ class _Level:
     dimensions re-chosen) each time the level doubles, so inserts stay amortised O(1).
     """
 
-    __slots__ = ("ids", "cond", "rows", "parent_pos", "grid", "key_dims", "rebuild_at",
-                 "lower", "anchor", "drift", "metric", "scratch", "out_idx", "out_s", "cand")
+    __slots__ = ("ids", "cond", "rows", "parent_pos", "indexed", "grid", "key_dims", "rebuild_at",
+                 "lower", "anchor", "drift", "metric", "scratch", "out_idx", "out_s",
+                 "quant", "qorder")
 
     INDEX_FROM = 512      # rows before a level is indexed
     KEY_DIMS = 3          # dimensions in the grid key
 
-    def __init__(self, dim: int):
+    def __init__(self, dim: int, indexed: bool = False):
         self.ids = _Rows(None, np.int64)          # hypothesis index
         self.cond = _Cols(dim)                    # scaled centers of the level's own (oldest) conditions
         self.rows = _Rows(dim)                    # the same, row-major (the compiled kernel reads these)
         self.parent_pos = _Rows(None, np.int64)   # position of the parent in the level above
+        # the grid: None (not wanted), False (wanted, built when the numpy path first
+        # needs it), True (built and kept up to date; ``grid`` None if no dimension prunes)
+        self.indexed: bool | None = False if indexed else None
         self.grid: dict[tuple, list[int]] | None = None
         self.key_dims: np.ndarray | None = None
         self.rebuild_at = self.INDEX_FROM
-        # distance bounds (mean/rms roots): lower[p] - drift <= distance of condition p
-        # from the event last matched (``anchor``)
+        # distance bounds (mean/rms roots, the numpy path): lower[p] - drift <= distance of
+        # condition p from the event last matched (``anchor``)
         self.lower = _Rows(None)
         self.anchor: np.ndarray | None = None
         self.drift = 0.0
@@ -141,16 +155,18 @@ class _Level:
         self.scratch = np.zeros(0)   # all zeros between calls (see children)
         self.out_idx = np.zeros(0, np.int64)   # the compiled kernel's output buffers
         self.out_s = np.zeros(0)
-        self.cand = np.zeros(0, np.int64)
+        self.quant: _Cols | None = None   # the compiled kernel's quantized centers (_kernels.quantize)
+        self.qorder: np.ndarray | None = None   # ... their dimensions, in the order the kernel takes them
 
     def appended(self, pos: int) -> None:
-        """Keep the grid and the bounds up to date after row ``pos`` was appended."""
-        self.lower.append(-np.inf)   # unknown: evaluated at the next match
-        if self.grid is not None:
-            key = tuple(np.floor(self.cond.data[self.key_dims, pos]).astype(np.int64).tolist())
-            self.grid.setdefault(key, []).append(pos)
-        if self.ids.n >= self.rebuild_at:
-            self._rebuild()
+        """Keep the grid up to date after row ``pos`` was appended (the root bounds and
+        the quantized centers catch up when next used)."""
+        if self.indexed:
+            if self.grid is not None:
+                key = tuple(_cells(self.cond.data[self.key_dims, pos]).tolist())
+                self.grid.setdefault(key, []).append(pos)
+            if self.ids.n >= self.rebuild_at:
+                self._rebuild()
 
     def _rebuild(self) -> None:
         cond = self.cond.view().T
@@ -167,11 +183,12 @@ class _Level:
             score = score * (1.0 - corr[j])  # prefer dimensions unlike the chosen ones
             score[dims] = -1.0
         self.rebuild_at = 2 * self.ids.n
+        self.indexed = True
         if not dims:
             self.grid, self.key_dims = None, None
             return
         self.key_dims = np.array(dims)
-        keys = np.floor(cond[:, self.key_dims]).astype(np.int64)
+        keys = _cells(cond[:, self.key_dims])
         grid: dict[tuple, list[int]] = {}
         for pos, key in enumerate(map(tuple, keys.tolist())):
             grid.setdefault(key, []).append(pos)
@@ -187,22 +204,16 @@ class _Level:
         match. The conditions evaluated get their exact distance as the new bound.
         """
         n = self.ids.n
+        if self.lower.n < n:  # conditions added since: unknown, evaluated now
+            self.lower.data = np.resize(self.lower.data, max(n, self.lower.data.shape[0]))
+            self.lower.data[self.lower.n:n] = -np.inf
+            self.lower.n = n
         if self.metric != psl.conjunction:  # bounds in another metric (or none yet): forget them
             self.lower.view()[:] = -np.inf
             self.anchor, self.drift, self.metric = None, 0.0, psl.conjunction
         if self.anchor is not None:
             # a hair more than moved: the running sum then never undercounts by rounding
             self.drift += psl._event_distance(e_s, self.anchor) * (1.0 + 1e-12) + 1e-12
-        kernel = _kernels.scan_bounded() if psl._compiled and n >= _COMPILED_FROM else None
-        if kernel is not None:
-            rms = psl.conjunction == "rms"
-            if self.out_s.size < n:
-                cap = self.rows.data.shape[0]
-                self.out_idx, self.out_s, self.cand = np.empty(cap, np.int64), np.empty(cap), np.empty(cap, np.int64)
-            k = kernel(self.rows.data, n, e_s, self.lower.data, bound + self.drift, self.drift,
-                       bound * bound if rms else bound, rms, self.cand, self.out_idx, self.out_s)
-            self._moved_to(e_s)
-            return self.out_idx[:k].copy(), self.out_s[:k].copy()
         cols = self.cond.view()
         lower = self.lower.view()
         cand = None
@@ -216,15 +227,38 @@ class _Level:
             np.add(dist, self.drift, out=lower)
         else:
             lower[cand] = dist + self.drift
-        self._moved_to(e_s)
-        return cand, s
-
-    def _moved_to(self, e_s: np.ndarray) -> None:
         self.anchor = e_s.copy()
         if self.drift > _REBASE_AT:
-            lower = self.lower.view()
             lower -= self.drift
             self.drift = 0.0
+        return cand, s
+
+    def compiled_scan(self, psl: "FuzzyPSL", e_s: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled kernel's root scan (``_kernels.root_scan``): the positions
+        (ascending) of the conditions whose quantized bound is below ``limit`` and their
+        exact reductions (``FuzzyPSL._reduce``)."""
+        n = self.ids.n
+        mode = _kernels.MODES[psl.conjunction]
+        if self.quant is None:
+            # first use: the most spread dimensions first (they rule most roots out soonest)
+            self.qorder = np.argsort(-self.cond.view().std(axis=1), kind="stable")
+            self.quant = _Cols(e_s.size, 0, np.uint8)
+        if self.quant.data.shape[1] < n:  # room for the conditions added (the kernel quantizes them)
+            grown = np.zeros((e_s.size, self.cond.data.shape[1]), np.uint8)
+            grown[:, : self.quant.n] = self.quant.view()
+            self.quant.data = grown
+        if self.out_s.size < n:
+            cap = self.rows.data.shape[0]
+            self.out_idx, self.out_s = np.empty(cap, np.int64), np.empty(cap)
+        dim = e_s.size
+        # dimensions bounded for every root before only the roots still in reach go on
+        per = _kernels.UNITS if mode == 0 else (_kernels.UNITS ** 2 if mode == 1 else 0)
+        first = dim if per == 0 and limit > _kernels.UNITS else (
+            min(dim, 2 if per == 0 else int(limit // per) + 3))
+        k = _kernels.root_scan()(self.quant.data, self.quant.n, n, self.qorder, self.cond.data, self.rows.data,
+                                 e_s, first, mode, limit, self.out_idx, self.out_s)
+        self.quant.n = n
+        return self.out_idx[:k].copy(), self.out_s[:k].copy()
 
     def children(self, parent: "_Level", pos: np.ndarray, val: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions (ascending) of this level's rows whose parent (in level ``parent``) is
@@ -240,11 +274,13 @@ class _Level:
 
     def candidates(self, e_s: np.ndarray, reach: float) -> np.ndarray | None:
         """Rows that can lie within ``reach`` of ``e_s`` in every key dimension (None: no index)."""
+        if self.indexed is False and self.ids.n >= self.INDEX_FROM:
+            self._rebuild()
         if self.grid is None:
             return None
         # a margin far above rounding: a larger candidate set is always safe
-        lo = np.floor(e_s[self.key_dims] - reach - 1e-9).astype(np.int64).tolist()
-        hi = np.floor(e_s[self.key_dims] + reach + 1e-9).astype(np.int64).tolist()
+        lo = _cells(e_s[self.key_dims] - reach - 1e-9).tolist()
+        hi = _cells(e_s[self.key_dims] + reach + 1e-9).tolist()
         get = self.grid.get
         found = [rows for key in itertools.product(*(range(a, b + 1) for a, b in zip(lo, hi)))
                  if (rows := get(key)) is not None]
@@ -510,7 +546,7 @@ class FuzzyPSL:
             self._den = np.concatenate([self._den, pad])
         length = 1 if parent is None else int(self._length.data[parent]) + 1
         if length > len(self._levels):
-            self._levels.append(_Level(self._dim))
+            self._levels.append(_Level(self._dim, indexed=length == 1 and self._reach is not None))
         level = self._levels[length - 1]
         pos = level.ids.append(idx)
         scaled = cond * self._inv_eps
@@ -632,6 +668,19 @@ class FuzzyPSL:
             return self._dim * (1.0 - self.match_floor) + _MARGIN
         return math.sqrt(self._dim) * (1.0 - self.match_floor) + _MARGIN
 
+    def _quantized_limit(self) -> float | None:
+        """The match radius in the compiled kernel's integer units (``_kernels.root_scan``):
+        a root whose quantized bound is not below it cannot match; ``None`` when any
+        condition could match (``mean``/``rms`` without a floor)."""
+        if self._reach is not None:
+            return self._reach * _kernels.UNITS
+        bound = self._bound()
+        if bound is None:
+            return None
+        if self.conjunction == "rms":
+            return (bound * _kernels.UNITS) ** 2
+        return bound * _kernels.UNITS
+
     def _metric(self, s: np.ndarray | float):
         """The distance behind the reduction ``s`` of ``mean`` (``s`` itself: the sum of the
         truncated distances) or ``rms`` (its square root): each a metric on events, so a
@@ -689,6 +738,12 @@ class FuzzyPSL:
         """
         first = self._levels[0]
         cols = first.cond.view()
+        limit = self._quantized_limit()
+        if limit is not None and self._compiled and first.ids.n >= _COMPILED_FROM and _kernels.root_scan():
+            idx, s = first.compiled_scan(self, e_s, limit)
+            m = self._finish(s)
+            nz = np.flatnonzero(m)
+            return idx[nz], m[nz]
         if self._reach is not None:
             cand = first.candidates(e_s, self._reach)
             if cand is not None and cand.size == 0:
@@ -904,12 +959,21 @@ class FuzzyPSL:
 
     def _prediction(self, ids: np.ndarray, w: np.ndarray, pair: np.ndarray | None) -> FuzzyPrediction:
         """Defuzzify one weight vector ``w`` over match-set hypotheses ``ids``."""
+        out = self._defuzzify(ids, w, pair)
+        if out is None:
+            return _no_prediction(self)
+        event, trust, top, ids, w = out
+        return FuzzyPrediction(event, trust, int(ids[top]), w, ids, self._head_s.data[ids], self)
+
+    def _defuzzify(self, ids: np.ndarray, w: np.ndarray, pair: np.ndarray | None):
+        """The predicted event, trust, top position and the taking-part ``ids``/``w`` (those
+        with ``w > 0``) of :meth:`_prediction`; ``None`` when no weight is positive."""
         pos = w > 0.0
         if not pos.any():
-            return _no_prediction(self)
-        ids, w = ids[pos], w[pos]
+            return None
+        if not pos.all():
+            ids, w = ids[pos], w[pos]
         heads = self._head.data[ids]
-        heads_s = self._head_s.data[ids]
         trust = math.exp(float(np.sum(w * np.log2(w))))
         top = int(np.argmax(w))
         if self.strategy == "paper6":
@@ -917,13 +981,15 @@ class FuzzyPSL:
             e_at = np.max(w[:, None] * pair[np.ix_(pos, pos)], axis=0)
             sq = e_at * e_at
             event = (sq @ heads) / sq.sum()
+        elif w.size == 1:
+            event = heads[0]
         else:
             tops = w >= w[top] - _TOL
             if tops.sum() == 1:
                 event = heads[top].copy()
             else:  # center of max: midpoint of the extreme head centers reaching the maximum
                 event = 0.5 * (heads[tops].min(axis=0) + heads[tops].max(axis=0))
-        return FuzzyPrediction(event, trust, int(ids[top]), w, ids, heads_s, self)
+        return event, trust, top, ids, w
 
     def _pairwise(self, ids: np.ndarray) -> np.ndarray | None:
         """``pair[h, j] = E_h(center of head j)`` for the Paper VI defuzzification."""
@@ -1029,9 +1095,15 @@ class FuzzyPSL:
         level = 0 if parent < 0 else int(self._length.data[parent])
         if level >= len(alphas):
             return False
-        ids = self._levels[level].ids.data[alphas[level][0]]
-        same = (self._parent.data[ids] == parent) & np.all(self._cond.data[ids] == cond, axis=1) \
-            & np.all(self._head.data[ids] == head, axis=1)
+        pos, alpha = alphas[level]
+        if parent < 0:  # a root whose condition is the event is at distance 0: α = 1 exactly
+            pos = pos[alpha >= 1.0]
+        ids = self._levels[level].ids.data[pos]
+        if parent >= 0:
+            ids = ids[self._parent.data[ids] == parent]
+        if ids.size == 0:
+            return False
+        same = np.all(self._cond.data[ids] == cond, axis=1) & np.all(self._head.data[ids] == head, axis=1)
         return bool(same.any())
 
     def learn(self, events, context: str = "default") -> LearningTrace:
@@ -1096,9 +1168,9 @@ class FuzzyPSL:
                     fit_best = float(w[top] * head_fit[top])
                 else:
                     rank = w
-                    pred = self._prediction(ids, w, self._pairwise(ids))
-                    predictions[t] = pred.event
-                    trust[t] = pred.trust
+                    pred = self._defuzzify(ids, w, self._pairwise(ids))
+                    if pred is not None:
+                        predictions[t], trust[t] = pred[0], pred[1]
                     fit_best = float(np.max(w * head_fit))
             if fit_best < alpha_hat:
                 fitting = np.flatnonzero((w > 0.0) & (head_fit >= alpha_hat)) if ids.size else ()

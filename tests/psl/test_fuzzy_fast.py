@@ -1,9 +1,9 @@
 """The fast matching paths of FuzzyPSL give exactly what the straightforward reference scan gives.
 
 The fast paths: sparse per-level matches, the root grid (min/product), the root
-distance bounds carried from event to event (mean/rms with a match floor), the
+distance bounds kept against the last events (mean/rms with a match floor), the
 dimension-by-dimension scan of large root sets, and the optional compiled kernel
-(numba). The reference (``FuzzyPSL._reference_match``) evaluates every condition of
+(numba: a bound from one byte per coordinate, then the exact reduction). The reference (``FuzzyPSL._reference_match``) evaluates every condition of
 every hypothesis. "Identical" means bit for bit: events, trust, the top hypothesis,
 the weights, and whole libraries after learning.
 """
@@ -67,9 +67,8 @@ def make(cfg, eps, compiled, reference=False):
     return psl
 
 
-# the compiled kernel only runs for mean/rms roots: both paths there, the numpy path elsewhere
-CASES = [(cfg, compiled) for cfg in CONFIGS
-         for compiled in (PATHS if cfg["conjunction"] in ("mean", "rms") else [False])]
+# the compiled kernel runs for every conjunction whose matches are bounded (all of these)
+CASES = [(cfg, compiled) for cfg in CONFIGS for compiled in PATHS]
 
 
 @pytest.mark.parametrize("cfg, compiled", CASES,
@@ -114,27 +113,70 @@ def test_learning_and_prediction_identical_to_the_reference_scan(cfg, compiled, 
 
 
 @pytest.mark.parametrize("compiled", PATHS)
-def test_root_bounds_stay_exact_across_far_jumps_and_rebases(compiled, monkeypatch):
+@pytest.mark.parametrize("conjunction", ["mean", "rms", "min", "product"])
+def test_root_scan_stays_exact_across_far_jumps_wraps_and_huge_values(conjunction, compiled, monkeypatch):
     monkeypatch.setattr(fuzzy, "_COMPILED_FROM", 32)
-    # queries that alternate between two far-apart places push the running drift past
-    # the re-basing point many times; every answer must still be the full scan's
+    monkeypatch.setattr(fuzzy._Level, "INDEX_FROM", 64)
+    # queries that jump between far-apart places (the numpy path's running drift passes
+    # its re-basing point many times);
+    # places 32 cone widths apart (the kernel's bytes wrap around there: they alias),
+    # and coordinates near 1e13 cone widths (clipped before they wrap); every answer
+    # must still be the full scan's
     rng = np.random.default_rng(5)
-    dim = 8
-    psl = make(dict(conjunction="mean", match_floor=0.6, strategy="contexts"), 1.0, compiled)
-    centers = np.vstack([rng.normal(0, 1.5, size=(400, dim)), rng.normal(30, 1.5, size=(400, dim))])
-    psl.add_context("x") if psl.dim else None
+    dim = 6
+    psl = make(dict(conjunction=conjunction, match_floor=0.6 if conjunction in ("mean", "rms") else 0.2,
+                    strategy="contexts"), 1.0, compiled)
+    places = [0.0, 32.0, 64.0, -32.0, 1e13, -1e13, 5e300]
+    centers = np.vstack([p + rng.normal(0, 0.4, size=(60, dim)) * (1 if abs(p) < 1e12 else 0)
+                         + rng.normal(0, 0.4, size=(60, dim)) for p in places])
     psl.learn(centers, "x")
     roots = psl._levels[0]
-    for i in range(300):
+    rebased = 0
+    for i in range(160):
         e = centers[rng.integers(len(centers))] + rng.normal(0, 0.3, size=dim)
+        e[rng.integers(dim)] += 32.0 * rng.integers(-2, 3)
         hist = (e * psl._inv_eps)[None]
         fast = psl._match(hist, 0)
         psl._reference = True
         full = psl._match(hist, 0)
         psl._reference = False
         np.testing.assert_array_equal(fast[0], full[0])
-        assert roots.drift <= fuzzy._REBASE_AT + 2 * dim
-    assert roots.anchor is not None
+        if not compiled and conjunction in ("mean", "rms"):
+            assert roots.drift <= fuzzy._REBASE_AT + 2 * dim
+            rebased += roots.drift < drift if i else 0
+            drift = roots.drift
+    if compiled:
+        assert roots.quant is not None and roots.quant.n == roots.ids.n
+    elif conjunction in ("mean", "rms"):
+        assert rebased >= 3
+    else:
+        assert roots.indexed
+
+
+def test_quantized_difference_is_a_lower_bound():
+    # what the kernel's bound rests on: |byte difference mod 256| - SLACK <= UNITS |a - b|,
+    # for near and far pairs, pairs that alias (32 cone widths apart), huge and tiny values
+    rng = np.random.default_rng(3)
+    base = np.concatenate([rng.normal(0, 3, 4000), rng.normal(0, 1e14, 2000), rng.uniform(-1e300, 1e300, 500),
+                           np.array([0.0, 1 / 16, -1 / 16, 15.99, 16.0, 2.0 ** 37, -2.0 ** 37, 1e308, -1e308])])
+    tight = 0
+    for shift in (rng.normal(0, 0.2, base.size), 32.0 * rng.integers(-3, 4, base.size) + rng.normal(0, 0.1, base.size),
+                  np.full(base.size, 1 / 16), rng.normal(0, 1e3, base.size)):
+        a, b = base, base + shift
+        r = (_kernels.quantize(a).astype(np.int64) - _kernels.quantize(b).astype(np.int64)) % 256
+        u = np.minimum(r, 256 - r)
+        with np.errstate(over="ignore", invalid="ignore"):
+            gap = np.abs(a - b)
+        assert np.all((u - _kernels.SLACK) <= _kernels.UNITS * gap)
+        tight += np.sum((u - _kernels.SLACK >= _kernels.UNITS * gap - 2) & (gap < 8))
+    assert tight > 1000   # and it is not loose: within two units of the truth for most near pairs
+    if HAVE_NUMBA:  # the kernel quantizes the conditions it has not seen yet itself: the same bytes
+        n = base.size
+        cols = base[None, :]
+        qcols = np.zeros((1, n), np.uint8)
+        _kernels.root_scan()(qcols, 0, n, np.zeros(1, np.int64), cols, np.ascontiguousarray(cols.T),
+                             np.zeros(1), 1, 0, -1.0, np.zeros(n, np.int64), np.zeros(n))
+        np.testing.assert_array_equal(qcols[0], _kernels.quantize(base))
 
 
 def test_numpy_and_compiled_paths_agree_on_a_grown_library(monkeypatch):
@@ -191,7 +233,7 @@ def test_psl_core_imports_without_numba_and_dart(tmp_path):
             "sys.modules['rerun'] = None\n"
             "import numpy as np\n"
             "from hpsl.psl import FuzzyPSL, _kernels\n"
-            "assert not _kernels.available() and _kernels.scan_bounded() is None\n"
+            "assert not _kernels.available() and _kernels.root_scan() is None\n"
             "p = FuzzyPSL.controller_preset(0.5); p.learn(np.cumsum(np.ones((50, 3)), 0), 'a')\n"
             "print(len(p))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
