@@ -2,11 +2,19 @@
 
 The stream: a Kompai-like robot (2 speeds + 20 laser beams, D = 22) in the pure-numpy
 FakeWorld, driven by four reactive wandering behaviors (the four contexts). For each
-preset a library is grown from that stream until it holds ``--target`` hypotheses
-(30,000 by default); then, in one run:
+preset a library is grown from that stream through ``--small``, ``--target`` and
+``--big`` hypotheses (1,000, 30,000 and 100,000 by default); at each size, in one run:
 
 - **learning at that size**: events/s while learning ``--at-size`` more events (one
-  demonstration per behavior) into the grown library;
+  demonstration per behavior) into the grown library; and the first ``--ref-demos``
+  of those demonstrations learned into copies of the same library by the **numpy
+  path** (compiled kernel off) and by the **reference path** (``FuzzyPSL._reference``:
+  every step matched by the plain scan ``_reference_match``), against the fast path
+  on the same events: events/s of each and the ratios, and whether the three
+  libraries are identical, hypothesis for hypothesis (they must be).
+
+At ``--target`` (both presets) and ``--big`` (the controller preset), also:
+
 - **prediction** over a held-out stream, step after step as a run sees it
   (``predict`` and ``predict_with_contexts``), against
   - the **reference scan** (``FuzzyPSL._reference_match``: every condition of every
@@ -18,20 +26,17 @@ preset a library is grown from that stream until it holds ``--target`` hypothese
 - **cold predictions**: the same queries in a shuffled order (no continuity from one
   query to the next: the root bound prunes little and most roots are scanned);
 - with numba installed (the ``fast`` extra), the **numpy path** against the compiled
-  kernel: learning the same events into a copy of the same library, and ``predict``
-  on the same queries with the kernel switched off (results must be identical).
+  kernel: ``predict`` on the same queries with the kernel switched off (results must
+  be identical).
 
 Each method is timed in its own pass over the same queries (median of each, passes
 interleaved), so that no method runs on caches another one warmed.
-
-With ``--big N`` the controller preset's library then keeps growing to ``N``
-hypotheses and prediction is timed again (the issue's 100k row).
 
 Times are the process's CPU time by default (``--clock cpu``): on a machine shared with
 other jobs, wall-clock time mostly measures how long the process waited for a core
 (``--clock wall`` for wall-clock time).
 
-    python benchmarks/bench_fuzzy.py                     # both presets at 30k, controller at 100k
+    python benchmarks/bench_fuzzy.py                     # both presets at 1k, 30k and 100k
     python benchmarks/bench_fuzzy.py --preset controller --big 0
     python benchmarks/bench_fuzzy.py --quick             # a small run (seconds)
 """
@@ -142,7 +147,7 @@ def time_predictions(psl: FuzzyPSL, test: np.ndarray, queries: int, passes: int 
     shuffled = list(rng.permutation(steps))
     from hpsl.psl import _kernels
 
-    kernel = _kernels.scan_bounded() is not None and psl.conjunction in ("mean", "rms")
+    kernel = _kernels.root_scan() is not None
     times: dict[str, list[float]] = {k: [] for k in ("predict", "with_contexts", "reference", "cold", "floor",
                                                      "numpy")}
     agree = total = 0
@@ -206,14 +211,74 @@ def report(psl: FuzzyPSL, r: dict[str, float]) -> None:
           f"identical predictions {r['agree']}/{r['total']}")
 
 
+def library_state(psl: FuzzyPSL) -> tuple[np.ndarray, ...]:
+    n, k = len(psl), len(psl.contexts)
+    return (psl._parent.view().copy(), psl._cond.view().copy(), psl._head.view().copy(),
+            psl._num[:n, :k].copy(), psl._den[:n, :k].copy())
+
+
+def same_library(a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...]) -> bool:
+    return all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def same_trace(a, b) -> bool:
+    return a.created == b.created and np.array_equal(a.trust, b.trust) and all(
+        (p is None) == (q is None) and (p is None or np.array_equal(p, q)) for p, q in zip(a.predictions, b.predictions))
+
+
+def learning_at_size(psl: FuzzyPSL, demos: list[np.ndarray], contexts: list[str], ref_demos: int) -> None:
+    """Learn ``demos`` into ``psl`` (the fast path) and the first ``ref_demos`` of them into
+    copies of it learning with the numpy path and with the reference scan; print the rates
+    (CPU time), their ratios and whether the libraries (and traces) are identical."""
+    from hpsl.psl import _kernels
+
+    before = len(psl)
+    ref_demos = min(ref_demos, len(demos))
+    copies = {"numpy": copy.deepcopy(psl), "reference": copy.deepcopy(psl)}
+    copies["numpy"]._compiled = False
+    copies["reference"]._reference = True
+    head = sum(len(d) - 1 for d in demos[:ref_demos])
+    total = sum(len(d) - 1 for d in demos)
+    t0 = CLOCK()
+    traces = [psl.learn(d, context=c) for d, c in zip(demos[:ref_demos], contexts)]
+    t_head = CLOCK() - t0
+    state = library_state(psl)
+    t0 = CLOCK()
+    for d, c in zip(demos[ref_demos:], contexts[ref_demos:]):
+        psl.learn(d, context=c)
+    t_all = t_head + CLOCK() - t0
+    fast_name = "compiled" if psl._compiled and _kernels.root_scan() is not None else "numpy"
+    print(f"  learning at {before} hypotheses, {fast_name} path: {total} events, {total / t_all:.0f} events/s "
+          f"(library {before} -> {len(psl)})")
+    rates = {fast_name: head / t_head}
+    agree = []
+    for name, lib in copies.items():
+        if name == fast_name:
+            continue
+        t0 = CLOCK()
+        other = [lib.learn(d, context=c) for d, c in zip(demos[:ref_demos], contexts)]
+        rates[name] = head / (CLOCK() - t0)
+        agree.append(same_library(state, library_state(lib)) and all(map(same_trace, traces, other)))
+    ratios = ", ".join(f"{rates[fast_name] / rates[k]:.1f}x the {k} path" for k in rates if k != fast_name)
+    print(f"    same {head} events into copies of the {before}-hypothesis library: "
+          + ", ".join(f"{k} {v:.0f} events/s" for k, v in rates.items())
+          + f"; {fast_name} = {ratios}; identical libraries and traces: {'yes' if all(agree) else 'NO'}")
+    if not all(agree):
+        raise SystemExit("the fast path learned a different library than the reference path")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--preset", choices=("controller", "paper", "both"), default="both")
-    ap.add_argument("--target", type=int, default=30_000, help="library size to grow to")
+    ap.add_argument("--small", type=int, default=1_000, help="the first library size learning is timed at (0: no)")
+    ap.add_argument("--target", type=int, default=30_000, help="library size learning and prediction are timed at")
     ap.add_argument("--big", type=int, default=100_000,
-                    help="then grow the controller preset's library to this size and time again (0: no)")
+                    help="then grow the library to this size and time learning again, and prediction for the "
+                         "controller preset (0: no)")
     ap.add_argument("--episode", type=int, default=1_200, help="events per demonstration")
     ap.add_argument("--at-size", type=int, default=4_800, help="events learned into the grown library")
+    ap.add_argument("--ref-demos", type=int, default=1,
+                    help="of those demonstrations (one per context), how many the numpy and reference paths learn")
     ap.add_argument("--eps-range", type=float, default=0.25, help="cone width of the laser beams (m)")
     ap.add_argument("--queries", type=int, default=300, help="prediction steps timed per pass")
     ap.add_argument("--seed", type=int, default=0)
@@ -224,59 +289,43 @@ def main() -> None:
     global CLOCK
     CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
     if args.quick:
-        args.target, args.queries, args.big, args.at_size = 2_000, 60, 0, 1_200
+        args.small, args.target, args.queries, args.big, args.at_size = 500, 2_000, 60, 0, 1_200
 
     robot = KompaiLike()
     eps = np.array([0.1, 0.1] + [args.eps_range] * robot.n_beams)
     from hpsl.psl import _kernels
 
+    kernel = _kernels.root_scan()
+    if kernel is not None:  # compile (or load from numba's cache) before anything is timed
+        kernel(np.zeros((1, 1), np.uint8), 0, 1, np.zeros(1, np.int64), np.zeros((1, 1)), np.zeros((1, 1)),
+               np.zeros(1), 1, 0, 1.0, np.zeros(1, np.int64), np.zeros(1))
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load {load:.1f}; "
           f"python {platform.python_version()}, numpy {np.__version__}, compiled kernel "
-          f"{'on (numba)' if _kernels.scan_bounded() is not None else 'off (numpy path)'}; "
+          f"{'on (numba)' if kernel is not None else 'off (numpy path)'}; "
           f"{args.clock} clock; D = {eps.size}, {len(BEHAVIORS)} contexts")
     presets = ("controller", "paper") if args.preset == "both" else (args.preset,)
+    sizes = sorted({n for n in (args.small, args.target, args.big) if n > 0})
+    names = list(BEHAVIORS)
     for preset in presets:
         rng = np.random.default_rng(args.seed)
         world = FakeWorld(furnished_room(), robot, seed=args.seed)
         psl = make_library(preset, eps)
-        print(f"\n{preset} preset: growing to {args.target} hypotheses")
-        learned, dt, demo = grow(psl, world, rng, args.target, args.episode, 0)
-        print(f"  growth: {learned} events in {dt:.1f} s = {learned / dt:.0f} events/s "
-              f"(mean over the growth to {len(psl)} hypotheses)")
-        before = len(psl)
-        names = list(BEHAVIORS)
-        per = max(2, args.at_size // len(names))
-        demos = [wander(world, names[(demo + i) % len(names)], per, rng) for i in range(len(names))]
-        from hpsl.psl import _kernels
-
-        twin = None
-        if _kernels.scan_bounded() is not None and psl.conjunction in ("mean", "rms"):
-            twin = copy.deepcopy(psl)   # the same library, learning with the numpy path
-            twin._compiled = False
-        n_ev = sum(len(d) - 1 for d in demos)
-        rates = {}
-        for name, lib in (("compiled", psl), ("numpy", twin)) if twin is not None else (("", psl),):
-            t0 = CLOCK()
-            for i, d in enumerate(demos):
-                lib.learn(d, context=names[(demo + i) % len(names)])
-            rates[name] = n_ev / (CLOCK() - t0)
-        print(f"  learning at {before} hypotheses: {n_ev} events, "
-              + ", ".join(f"{k + ' ' if k else ''}{v:.0f} events/s" for k, v in rates.items())
-              + f" (library {before} -> {len(psl)})")
-        if twin is not None:
-            assert len(twin) == len(psl) and np.array_equal(twin._cond.view(), psl._cond.view())
-            print(f"  the compiled kernel learns {rates['compiled'] / rates['numpy']:.2f}x faster "
-                  f"(same library, same events, identical result)")
-        demo += len(names)
-        test = wander(world, "left-wall", args.queries + psl.max_length + 1, rng)
-        report(psl, time_predictions(psl, test, args.queries))
-        if preset == "controller" and args.big > len(psl):
-            learned, dt, demo = grow(psl, world, rng, args.big, args.episode, demo)
-            print(f"\ncontroller preset grown on to {len(psl)} hypotheses: {learned} events at "
-                  f"{learned / dt:.0f} events/s")
-            test = wander(world, "left-wall", args.queries + psl.max_length + 1, rng)
-            report(psl, time_predictions(psl, test, args.queries))
+        demo = 0
+        for size in sizes:
+            print(f"\n{preset} preset: growing to {size} hypotheses")
+            learned, dt, demo = grow(psl, world, rng, size, args.episode, demo)
+            if learned:
+                print(f"  growth: {learned} events in {dt:.1f} s = {learned / dt:.0f} events/s "
+                      f"(mean over the growth to {len(psl)} hypotheses)")
+            per = max(2, args.at_size // len(names))
+            ctx = [names[(demo + i) % len(names)] for i in range(len(names))]
+            demos = [wander(world, c, per, rng) for c in ctx]
+            learning_at_size(psl, demos, ctx, args.ref_demos)
+            demo += len(names)
+            if size == args.target or (size == args.big and preset == "controller"):
+                test = wander(world, "left-wall", args.queries + psl.max_length + 1, rng)
+                report(psl, time_predictions(psl, test, args.queries))
 
 
 if __name__ == "__main__":

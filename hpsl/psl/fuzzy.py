@@ -108,6 +108,17 @@ class _Cols:
         return self.data[:, : self.n]
 
 
+def _in_order(op: np.ufunc, d: np.ndarray) -> np.ndarray:
+    """``op`` folded over the rows of ``d`` (D, n) one after the other, for every column:
+    the order the compiled kernel adds in and the reference scan's. (numpy's own
+    reduction over axis 0 picks its order by the array's shape: for a few columns it
+    adds eight partial sums, which rounds differently.)"""
+    out = d[0].copy()
+    for row in d[1:]:
+        op(out, row, out=out)
+    return out
+
+
 def _cells(x: np.ndarray) -> np.ndarray:
     """Grid cells (unit cells of scaled coordinates) as int64; coordinates beyond 2**60
     are clipped first (clipping keeps neighbouring cells neighbours; a cast of a larger
@@ -619,11 +630,11 @@ class FuzzyPSL:
         if conj == "product":
             np.subtract(1.0, d, out=d)
             np.maximum(d, 0.0, out=d)
-            return d.prod(axis=axis)
+            return _in_order(np.multiply, d) if axis == 0 and d.ndim == 2 else d.prod(axis=axis)
         np.minimum(d, 1.0, out=d)  # mean of max(0, 1 - d) = 1 - mean of min(d, 1)
         if conj == "rms":          # rms of the per-dimension misses min(d, 1)
             np.multiply(d, d, out=d)
-        return d.sum(axis=axis)
+        return _in_order(np.add, d) if axis == 0 and d.ndim == 2 else d.sum(axis=axis)
 
     def _finish(self, s: np.ndarray, floor: float | None = None) -> np.ndarray:
         """Membership from the reduction ``s`` of :meth:`_reduce`, under the floor (the match

@@ -79,7 +79,7 @@ def test_learning_and_prediction_identical_to_the_reference_scan(cfg, compiled, 
     monkeypatch.setattr(fuzzy, "_COMPILED_FROM", 32)
     monkeypatch.setattr(fuzzy._Level, "INDEX_FROM", 128)
     rng = np.random.default_rng(11)
-    dim = 5
+    dim = 8
     eps = rng.uniform(0.6, 1.6, size=dim)
     demos = streams(rng, dim, 4, 130)
     fast = make(cfg, eps, compiled)
@@ -92,7 +92,7 @@ def test_learning_and_prediction_identical_to_the_reference_scan(cfg, compiled, 
             assert (p is None) == (q is None) and (p is None or np.array_equal(p, q))
     for x, y in zip(library_state(fast), library_state(ref)):
         np.testing.assert_array_equal(x, y)
-    assert len(fast) > 200 and fast.max_length >= 3
+    assert len(fast) > 150 and fast.max_length >= 3
     # predictions: a continuous test stream (the bounds prune), then jumps (they must not)
     test = streams(rng, dim, 1, 120)[0]
     order = list(range(1, 120)) + list(rng.permutation(np.arange(1, 120))[:40])
