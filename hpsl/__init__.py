@@ -23,6 +23,7 @@ _EXPORTS = {
                      "bayesian_responsibilities", "psle_responsibilities", "pslh_responsibilities",
                      "recognition_error", "template"), "hpsl.psl"),
     **dict.fromkeys(("Stack", "Replay", "RunResult"), "hpsl.stack"),
+    **dict.fromkeys(("Session", "SessionError", "Tick"), "hpsl.session"),
     **dict.fromkeys(("Bus", "Topic", "Message", "WiringError"), "hpsl.bus"),
     **dict.fromkeys(("ObservationLayer", "ObservationParams", "BayesianContextLayer", "ContextParams",
                      "PSLContextLayer", "PSLContextParams", "LayerBase"), "hpsl.layers"),

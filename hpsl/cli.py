@@ -49,6 +49,9 @@ _VERBOSITY = ("-v", "--verbose", "-q", "--quiet")
 #: costs more than it saves here); any option given explicitly wins.
 QUICK = {"sim": "fake", "demos": 3, "ticks": 600, "starts": ["4", "7"], "workers": 1}
 DEFAULTS = {"sim": "dart", "demos": 10, "ticks": 900, "starts": ["4", "6", "10", "7"], "workers": None}
+#: Options that choose the built-in stack (their defaults); ``--stack SPEC.json`` refuses them
+#: (one ``hpsl: error:`` line before any work), since a spec describes its own stack.
+STACK_OPTIONS = {"preset": "controller", "timing": "change"}
 
 
 class CommandError(HpslError):
@@ -182,12 +185,22 @@ def _apartment(args: argparse.Namespace, echo: Echo) -> int:
 
     chosen = QUICK if args.quick else DEFAULTS
     options = {k: chosen[k] if getattr(args, k) is None else getattr(args, k) for k in DEFAULTS}
+    if args.stack is not None:
+        given = [f"--{k} {getattr(args, k)}" for k in STACK_OPTIONS if getattr(args, k) is not None]
+        if given:
+            # these choose the built-in stack; a spec file describes its own, so they would be ignored
+            raise CommandError(
+                f"{' and '.join(given)} cannot be used with --stack {args.stack}: "
+                f"{'they choose' if len(given) > 1 else 'it chooses'} the built-in stack's observation "
+                "layer, and the spec describes its own (set its observation layer's "
+                '"params" instead, e.g. "timing": "fixed"; examples/apartment_stack.json is the built-in '
+                "stack as a spec)")
     stack = None if args.stack is None else _stack_from_file(args.stack)
     _writable_folder(args.out, "--out")
     apartment_job(sim=options["sim"], demos_per_behavior=options["demos"], ticks=options["ticks"],
-                  starts=tuple(options["starts"]), out=args.out, seed=args.seed, preset=args.preset,
-                  timing=args.timing, rerun=not args.no_rerun, echo=echo, workers=options["workers"],
-                  stack=stack)
+                  starts=tuple(options["starts"]), out=args.out, seed=args.seed,
+                  preset=args.preset or STACK_OPTIONS["preset"], timing=args.timing or STACK_OPTIONS["timing"],
+                  rerun=not args.no_rerun, echo=echo, workers=options["workers"], stack=stack)
 
 
 def _stack_from_file(path: str) -> Any:
@@ -209,7 +222,6 @@ def _stack_from_file(path: str) -> Any:
         return Stack.from_spec(spec)
     except (HpslError, ValueError, KeyError, TypeError) as exc:
         raise CommandError(f"--stack {path}: {_describe(exc)}") from exc
-    return 0
 
 
 def _recognize(args: argparse.Namespace, echo: Echo) -> int:
@@ -364,14 +376,17 @@ def _apartment_options(apt: argparse.ArgumentParser) -> None:
     apt.add_argument("--starts", nargs="+", choices=names, metavar="AREA", default=None,
                      help=f"apartment areas to start the closed-loop runs from, of: {listing} "
                           "(default: 4 6 10 7)")
-    apt.add_argument("--preset", choices=("controller", "paper"), default="controller",
-                     help="observation layer settings: the controller preset or the papers' defaults")
-    apt.add_argument("--timing", choices=("change", "fixed"), default="change",
-                     help="train on events where something changes, or on every 20 Hz event")
+    apt.add_argument("--preset", choices=("controller", "paper"), default=None,
+                     help="the built-in stack's observation layer: the controller preset or the papers' "
+                          "defaults (default: controller; not with --stack)")
+    apt.add_argument("--timing", choices=("change", "fixed"), default=None,
+                     help="the built-in stack learns the events where something changes, or every 20 Hz "
+                          "event (default: change; not with --stack)")
     apt.add_argument("--stack", default=None, metavar="SPEC.json",
                      help="train and run the stack this JSON spec describes (hpsl.Stack.from_spec: "
                           "layers, modules, seed; registered names, installed plugins too) instead of "
-                          "the two-layer preset stack; --preset and --timing then do not apply")
+                          "the built-in two-layer stack; --preset and --timing are refused with it (the "
+                          "spec sets its observation layer; examples/apartment_stack.json is the built-in one)")
     apt.add_argument("--workers", type=_positive_int, default=None,
                      help="worker processes for demonstrations, replays and runs; 1: all in this process "
                           "(default: one per core)")

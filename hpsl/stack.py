@@ -1,4 +1,5 @@
-"""Composing layers and modules into a checked graph, training it, running it.
+"""Composing layers and modules into a checked graph, training it, saving it; running it
+(:meth:`Stack.run`) through a :class:`hpsl.session.Session`.
 
 A :class:`Stack` is built from a list of layers, bottom (observation) first, and a
 list of modules::
@@ -19,7 +20,9 @@ stack is built (:func:`hpsl.bus.build_wiring`). ``stack.replace("context",
 PSLContextLayer())`` swaps one part in one line.
 
 The stack owns every layer's state (:meth:`Stack.state`), seeds it, resets it and
-snapshots it; the layer objects themselves stay pure descriptions.
+snapshots it; the layer objects themselves stay pure descriptions. ``session =
+stack.start(...)`` runs it inside someone else's loop, ``command = session.step(event)``
+one tick at a time (:mod:`hpsl.session`); :meth:`Stack.run` is that loop over a source.
 """
 
 from __future__ import annotations
@@ -29,20 +32,12 @@ from typing import Any, Iterable, Mapping, Sequence
 import attrs
 import numpy as np
 
-from hpsl.bus import Bus, Input, LayerError, Message, MessageSink, Topic, Wiring, as_input, build_wiring, delayed
-from hpsl.layers.base import RunInfo
-from hpsl.layers.messages import Command, LaserScan, Responsibility, RobotEvent, RobotPose
+from hpsl.bus import Bus, Input, LayerError, MessageSink, Topic, Wiring, build_wiring, delayed
+from hpsl.layers.messages import Command, LaserScan, RobotEvent, RobotPose
+# running lives in hpsl.session; its names stay importable from here
+from hpsl.session import KEEPS, RunResult, RunSummary, Session, SessionError, Tick
 
-__all__ = ["KEEPS", "Replay", "RunResult", "RunSummary", "SourceNode", "Stack"]
-
-#: What :meth:`Stack.run` keeps: every tick (``"all"``) or only a :class:`RunSummary`.
-KEEPS = ("all", "summary")
-#: A :class:`RunSummary`'s path holds every ``SUMMARY_PATH_EVERY``-th pose (and the last),
-#: every other one of those once it holds ``SUMMARY_PATH_POINTS``, and so on: at most
-#: that many poses however long the run.
-SUMMARY_PATH_EVERY = 20
-SUMMARY_PATH_POINTS = 500
-
+__all__ = ["KEEPS", "Replay", "RunResult", "RunSummary", "Session", "SessionError", "SourceNode", "Stack", "Tick"]
 
 class SourceNode:
     """The robot (or any event source) as a node of the wiring graph.
@@ -117,127 +112,6 @@ class Replay:
         self.commands.append(None if command is None else np.asarray(command, dtype=float))
         self._t += 1
         return self.events[self._t].copy()
-
-
-def _segments(value: Any) -> tuple[tuple[Any, int, int], ...]:
-    return tuple((v, int(first), int(length)) for v, first, length in value)
-
-
-@attrs.frozen(eq=False)
-class RunSummary:
-    """What a run did, in memory that does not grow with its length.
-
-    :meth:`Stack.run` streams it in both of its ``keep`` modes; with
-    ``keep="summary"`` it is all the result holds. Runs of equal values are kept as
-    segments ``(value, first tick, number of ticks)``, so a million-tick run that
-    changes context a few hundred times keeps a few hundred entries, and the path is
-    thinned to at most ``SUMMARY_PATH_POINTS`` poses: the summary grows with the
-    number of changes (region entries, context switches), not with the ticks.
-
-    Attributes
-    ----------
-    ticks
-        Ticks run.
-    bumps
-        Ticks at which the robot bumped into something.
-    coverage
-        Share of ticks with trust > 0 (the observation layer had a prediction).
-    mean_trust
-        Mean trust of the observation layer's prediction (0 without one).
-    travelled
-        Length (m) of the robot's path, 0 without poses.
-    first_pose, last_pose
-        The robot's pose at the first and the last tick (``None`` without poses).
-    path
-        ``(n, 3)`` every :data:`SUMMARY_PATH_EVERY`-th pose and the last, or ``None``;
-        in a run of more than ``SUMMARY_PATH_POINTS`` such poses, every ``2^j``-th of
-        them (``path_every`` says which ticks), so it never holds more.
-    path_every
-        The ticks ``path`` holds are the multiples of this (and the last tick).
-    regions
-        Segments of the named region of the world the robot is in (``None``: none),
-        for a source with a world description; empty otherwise.
-    dominant
-        Context layer name to the segments of its dominant context
-        (:func:`hpsl.layers.messages.dominant_context`, as :meth:`RunResult.dominant`).
-    """
-
-    ticks: int
-    bumps: int
-    coverage: float
-    mean_trust: float
-    travelled: float
-    first_pose: np.ndarray | None
-    last_pose: np.ndarray | None
-    path: np.ndarray | None
-    path_every: int
-    regions: tuple[tuple[str | None, int, int], ...] = attrs.field(converter=_segments)
-    dominant: Mapping[str, tuple[tuple[str, int, int], ...]] = attrs.field(
-        converter=lambda d: {k: _segments(v) for k, v in d.items()})
-
-    def visited(self) -> list[str]:
-        """Named regions entered, in order (the start region first), no repeats in a row."""
-        seen: list[str] = []
-        for region, _first, _n in self.regions:
-            if region is not None and (not seen or seen[-1] != region):
-                seen.append(region)
-        return seen
-
-    def end_region(self) -> str | None:
-        """The region the robot is in at the last tick."""
-        return self.regions[-1][0] if self.regions else None
-
-    def most_dominant(self, layer: str) -> str:
-        """The context of ``layer`` dominant on the most ticks (the first such one on a tie)."""
-        ticks: dict[str, int] = {}
-        for name, _first, n in self.dominant[layer]:
-            ticks[name] = ticks.get(name, 0) + n
-        return max(ticks, key=lambda k: ticks[k])
-
-
-@attrs.frozen(eq=False)
-class RunResult:
-    """What a run produced: one row per tick (``keep="all"``), and a :class:`RunSummary`.
-
-    Attributes
-    ----------
-    events
-        (ticks, D) observed events.
-    trust
-        (ticks,) trust of the observation layer's prediction.
-    commands
-        (ticks, n_action) commands sent, or ``None`` without a command topic.
-    responsibility
-        Context layer name to (ticks, K) ``λ``.
-    contexts
-        Context layer name to its context names (the columns of ``responsibility``).
-    poses
-        (ticks, 3) robot poses, or ``None`` when the source has none.
-    bumps
-        Number of ticks at which the robot bumped into something.
-    summary
-        The run's :class:`RunSummary`. With ``keep="summary"`` it is all there is:
-        ``events``, ``trust`` and ``poses`` are ``None``, ``commands`` too, and
-        ``responsibility`` is empty.
-    """
-
-    events: np.ndarray | None
-    trust: np.ndarray | None
-    commands: np.ndarray | None
-    responsibility: Mapping[str, np.ndarray]
-    contexts: Mapping[str, tuple[str, ...]]
-    poses: np.ndarray | None
-    bumps: int
-    summary: RunSummary | None = None
-
-    def dominant(self, layer: str) -> list[str]:
-        """The dominant context of ``layer`` at each tick (``"undecided"`` where the top two tie)."""
-        from hpsl.layers.messages import dominant_context
-
-        if self.events is None and self.summary is not None:  # keep="summary": expand its segments
-            return [name for name, _first, n in self.summary.dominant[layer] for _ in range(n)]
-        names = self.contexts[layer]
-        return [dominant_context(names, lam) for lam in self.responsibility[layer]]
 
 
 _STACK_KIND = "Stack"
@@ -398,6 +272,7 @@ class Stack:
         self.seed = seed
         seeds = _node_seeds(seed, len(self.layers) + len(self.modules))
         self._states = {node.name: node.new_state(s) for node, s in zip([*self.layers, *self.modules], seeds)}
+        self._session: Session | None = None  # the open session (one at a time), see Stack.start
 
     def _connect(self, layers: list[Any]) -> list[Any]:
         connected = []
@@ -633,16 +508,54 @@ class Stack:
             state.reset(s)
 
     # ------------------------------------------------------------------ running
+    def start(self, *, seed: int | None = None, sinks: Sequence[MessageSink] = (), keep: str = "all",
+              layout: Any = None, dt: float | None = None, laser_angles: Any = None, world: Any = None) -> Session:
+        """Start a run that the caller steps, one event at a time (:class:`hpsl.session.Session`).
+
+        Every node is reset (reseeded with ``seed`` if given) and started, and the sinks
+        are started; then ``command = session.step(event)`` runs one tick. This is what
+        :meth:`run` does with a source; use it when the loop is someone else's. A stack
+        runs one session at a time: a later ``start`` or ``run`` closes this one.
+
+        Parameters
+        ----------
+        seed
+            Reseeds every node's state (as :meth:`reset`); ``None`` keeps the seeds.
+        sinks
+            Observers of every message (e.g. :class:`hpsl.viz.RerunSink`), closed with the session.
+        keep
+            ``"all"``: the session's :meth:`~hpsl.session.Session.result` holds every
+            tick; ``"summary"``: only the :class:`RunSummary` (memory does not grow).
+        layout
+            The events' :class:`hpsl.robots.EventLayout` (checks each event's length; with
+            ``laser_angles`` it also names the laser beams for the scan topic).
+        dt
+            Seconds per tick (the ``sim_time`` timeline when ``step`` is given no time).
+        laser_angles
+            Beam angles (rad) of the laser, for the scan topic and the viewer.
+        world
+            The :class:`hpsl.worlds.WorldDescription` the robot is in: the viewer's map and
+            the regions of the :class:`RunSummary`.
+
+        Raises
+        ------
+        hpsl.session.SessionError
+            The stack has not been trained.
+        """
+        return Session(self, seed=seed, sinks=sinks, keep=keep, layout=layout, dt=dt, laser_angles=laser_angles,
+                       world=world)
+
     def run(self, source: Any, ticks: int, *, sinks: Sequence[MessageSink] = (), seed: int | None = None,
             start: Any = None, keep: str = "all") -> RunResult:
         """Close the loop with ``source`` for ``ticks`` ticks.
 
         ``source`` is an :class:`hpsl.robots.Environment` (``reset``/``step``, with
         ``layout``, ``pose``, ``laser_angles`` and ``time`` where it has them) or a
-        :class:`Replay`. Every node is reset (reseeded with ``seed`` if given)
-        and started, then each tick: the source's event, pose and scan are
-        published, every node whose period divides the tick runs in dispatch
-        order, and the command is applied to the source.
+        :class:`Replay`. This is a loop over :meth:`start`'s session: every node is
+        reset (reseeded with ``seed`` if given) and started, the source is reset
+        (``seed``, ``start``), then each tick the source's event, pose and scan are
+        published, every node whose period divides the tick runs in dispatch order,
+        and the command is applied to the source.
 
         ``keep="all"`` keeps every tick's event, trust, command, ``λ`` and pose in
         the result (about 0.8 KB a tick); ``keep="summary"`` keeps only the
@@ -652,7 +565,9 @@ class Stack:
         Raises
         ------
         hpsl.bus.LayerError
-            A node failed; the message names it and the tick.
+            A node or the source failed (or gave a bad event); the message names it and the tick.
+        hpsl.session.SessionError
+            The stack has not been trained.
         """
         if not isinstance(ticks, int) or isinstance(ticks, bool) or ticks < 1:
             raise ValueError(f"ticks must be a positive int, got {ticks!r}")
@@ -661,83 +576,25 @@ class Stack:
         if hasattr(source, "__len__") and ticks > len(source):
             raise ValueError(f"the source has {len(source)} events, fewer than ticks={ticks}")
         layout = getattr(source, "layout", None)
-        info = RunInfo(layout=layout, dt=getattr(source, "dt", None), laser_angles=getattr(source, "laser_angles", None),
-                       world=getattr(source, "description", None),
-                       wiring_dot=self.to_dot())
-        self.reset(seed)
-        for node in self.nodes:
-            node.start(self._states[node.name], info)
-        bus = self.bus
-        bus.clear()  # messages and sinks belong to one run
-        for sink in sinks:
-            bus.add_sink(sink)
-            if callable(getattr(sink, "start", None)):
-                try:
-                    sink.start(info)
-                except Exception as exc:  # as for on_message: report, disable, run on
-                    bus.disable_sink(sink, exc)
-        collector = _Collector(self, ticks, keep == "all", info.world)
-        scan_beams = _laser_dims(layout, info.laser_angles)
-        event = np.asarray(source.reset(seed=seed, start=start) if start is not None else source.reset(seed=seed), dtype=float)
-        order = [self[name] for name in self.wiring.order if name != self.source.name]
-        declared = {node.name: {t.name: t for t in node.outputs} for node in order}
-        reads = {node.name: [(i.topic.name, i.delayed) for i in map(as_input, node.inputs)] for node in order}
-        dt = info.dt or 1.0
-        try:
+        dt = getattr(source, "dt", None)
+        n_action = getattr(layout, "n_action", 0)
+        with self.start(seed=seed, sinks=sinks, keep=keep, layout=layout, dt=dt,
+                        laser_angles=getattr(source, "laser_angles", None),
+                        world=getattr(source, "description", None)) as session:
+            event = source.reset(seed=seed, start=start) if start is not None else source.reset(seed=seed)
+            command = None
             for tick in range(ticks):
-                if tick > 0:
-                    command = bus.read(self.command_topic, delayed=True) if self.command_topic else None
-                    u = np.zeros(getattr(layout, "n_action", 0)) if command is None else np.asarray(command.command)
-                    try:
-                        event = np.asarray(source.step(u), dtype=float)
-                    except Exception as exc:
-                        raise LayerError(f"the source ({type(source).__name__}) failed at tick {tick}: "
-                                         f"{type(exc).__name__}: {exc}") from exc
-                self._publish_source(bus, source, tick, event, dt, scan_beams, info.laser_angles)
-                for node in order:
-                    if tick % node.period:
-                        continue
-                    inputs = {name: bus.read(name, delayed=late) for name, late in reads[node.name]}
-                    try:
-                        out = node.step(self._states[node.name], tick, inputs)
-                    except Exception as exc:
-                        raise LayerError(
-                            f"{node.name!r} ({type(node).__name__}) failed at tick {tick}: "
-                            f"{type(exc).__name__}: {exc}") from exc
-                    self._publish_outputs(bus, node, declared[node.name], tick, out)
-                collector.take(tick, bus)
-                bus.end_tick()
-        finally:
-            bus.close_sinks()
-        return collector.result()
-
-    def _publish_source(self, bus: Bus, source: Any, tick: int, event: np.ndarray, dt: float,
-                        beams: np.ndarray | None, angles: Any) -> None:
-        name = self.source.name
-        time = float(getattr(source, "time", tick * dt))
-        bus.publish(self.source.event_topic, RobotEvent(tick=tick, source=name, event=event, time=time))
-        pose = getattr(source, "pose", None)
-        if pose is not None:
-            bus.publish(self.source.pose_topic, RobotPose(tick=tick, source=name, pose=pose,
-                                                          bumped=bool(getattr(source, "bumped", False))))
-        if beams is not None:
-            bus.publish(self.source.scan_topic, LaserScan(tick=tick, source=name, ranges=event[beams], angles=angles))
-
-    @staticmethod
-    def _publish_outputs(bus: Bus, node: Any, declared: Mapping[str, Topic], tick: int, out: Any) -> None:
-        if not isinstance(out, Mapping):
-            raise LayerError(f"{node.name!r} returned {type(out).__name__} from step(); expected a mapping topic -> message")
-        for topic, message in out.items():
-            if topic not in declared:
-                raise LayerError(f"{node.name!r} published on {topic!r}, which it did not declare (declared: {sorted(declared)})")
-            if not isinstance(message, Message) or message.tick != tick or message.source != node.name:
-                raise LayerError(
-                    f"{node.name!r} published {message!r} on {topic!r}: a message must carry tick={tick} "
-                    f"and source={node.name!r}")
-            try:
-                bus.publish(declared[topic], message)
-            except TypeError as exc:
-                raise LayerError(f"{node.name!r}: {exc}") from exc
+                try:
+                    if tick > 0:
+                        event = source.step(np.zeros(n_action) if command is None else command)
+                    event = session.check_event(event)
+                except Exception as exc:
+                    raise LayerError(f"the source ({type(source).__name__}) failed at tick {tick}: "
+                                     f"{type(exc).__name__}: {exc}") from exc
+                # the tick itself is Session.step's (the event was checked just above)
+                command = session._advance(event, getattr(source, "pose", None), bool(getattr(source, "bumped", False)),
+                                           float(getattr(source, "time", tick * (dt or 1.0))))
+            return session.result()
 
 
 def _outputs_of(node: Any) -> tuple[Topic, ...]:
@@ -745,121 +602,3 @@ def _outputs_of(node: Any) -> tuple[Topic, ...]:
         return tuple(node.outputs)
     except Exception:  # a node that needs wiring first; build_wiring reports it properly later
         return ()
-
-
-def _laser_dims(layout: Any, angles: Any) -> np.ndarray | None:
-    if layout is None or angles is None:
-        return None
-    beams = np.array([i for i, n in enumerate(layout.names) if n.startswith("laser")], dtype=int)
-    return beams if len(beams) == len(np.atleast_1d(angles)) and len(beams) else None
-
-
-class _RunLength:
-    """Segments ``[value, first tick, ticks]`` of a per-tick value, grown on change only."""
-
-    def __init__(self) -> None:
-        self.segments: list[list[Any]] = []
-
-    def add(self, tick: int, value: Any) -> None:
-        if self.segments and self.segments[-1][0] == value:
-            self.segments[-1][2] += 1
-        else:
-            self.segments.append([value, tick, 1])
-
-
-class _Collector:
-    """Keeps the per-tick figures of :class:`RunResult` (when ``keep_all``) and streams its
-    :class:`RunSummary` (reads the bus after each tick)."""
-
-    def __init__(self, stack: Stack, ticks: int, keep_all: bool = True, world: Any = None):
-        self.stack = stack
-        self.keep_all = keep_all
-        self.world = world if callable(getattr(world, "region_at", None)) else None
-        self.event_topic = stack.source.event_topic.name
-        self.pose_topic = stack.source.pose_topic.name
-        self.prediction = next((t.name for n in stack.layers for t in n.outputs if t.name.endswith("/prediction")), None)
-        # layer name -> its Responsibility topic
-        self.contexts = {n.name: t.name for n in stack.layers for t in n.outputs if t.message_type is Responsibility}
-        self.events: list[np.ndarray] = []
-        self.trust = np.zeros(ticks if keep_all else 0)
-        self.commands: list[np.ndarray] = []
-        self.lam: dict[str, list[np.ndarray]] = {c: [] for c in self.contexts}
-        self.names: dict[str, tuple[str, ...]] = {}
-        self.poses: list[np.ndarray] = []
-        self.bumps = 0
-        # the summary, streamed
-        self.n = 0
-        self.trust_sum = 0.0
-        self.trusted = 0
-        self.travelled = 0.0
-        self.first_pose: np.ndarray | None = None
-        self.last_pose: np.ndarray | None = None
-        self.path: list[np.ndarray] = []
-        self.path_every = SUMMARY_PATH_EVERY
-        self.regions = _RunLength()
-        self.dominant = {c: _RunLength() for c in self.contexts}
-
-    def take(self, tick: int, bus: Bus) -> None:
-        from hpsl.layers.messages import dominant_context
-
-        self.n += 1
-        if self.keep_all:
-            self.events.append(bus.read(self.event_topic).event)
-        if self.prediction is not None and (p := bus.read(self.prediction)) is not None:
-            trust = float(p.trust)
-            if self.keep_all:
-                self.trust[tick] = trust
-            self.trust_sum += trust
-            self.trusted += trust > 0
-        if self.keep_all and self.stack.command_topic and (c := bus.read(self.stack.command_topic)) is not None:
-            self.commands.append(c.command)
-        pose = bus.read(self.pose_topic)
-        if pose is not None:
-            xy = np.array(pose.pose, dtype=float)
-            if self.keep_all:
-                self.poses.append(pose.pose)
-            self.bumps += int(pose.bumped)
-            if self.last_pose is None:
-                self.first_pose = xy
-            else:
-                self.travelled += float(np.hypot(xy[0] - self.last_pose[0], xy[1] - self.last_pose[1]))
-            self.last_pose = xy
-            if tick % self.path_every == 0:
-                self.path.append(xy)
-                if len(self.path) >= SUMMARY_PATH_POINTS:  # thin out: memory stays bounded
-                    self.path = self.path[::2]
-                    self.path_every *= 2
-            if self.world is not None:
-                self.regions.add(tick, self.world.region_at(float(xy[0]), float(xy[1])))
-        for name, topic in self.contexts.items():
-            msg = bus.read(topic)
-            if msg is not None:
-                if self.keep_all:
-                    self.lam[name].append(msg.lam)
-                self.names[name] = msg.contexts
-                self.dominant[name].add(tick, dominant_context(msg.contexts, msg.lam))
-
-    def summary(self) -> RunSummary:
-        path = list(self.path)
-        if self.last_pose is not None and (not path or path[-1] is not self.last_pose):
-            path.append(self.last_pose)
-        n = max(self.n, 1)
-        return RunSummary(ticks=self.n, bumps=self.bumps, coverage=self.trusted / n,
-                          mean_trust=self.trust_sum / n, travelled=self.travelled,
-                          first_pose=self.first_pose, last_pose=self.last_pose,
-                          path=np.array(path) if path else None, path_every=self.path_every,
-                          regions=self.regions.segments,
-                          dominant={k: v.segments for k, v in self.dominant.items() if v.segments})
-
-    def result(self) -> RunResult:
-        summary = self.summary()
-        if not self.keep_all:
-            return RunResult(events=None, trust=None, commands=None, responsibility={},
-                             contexts=dict(self.names), poses=None, bumps=self.bumps, summary=summary)
-        n = len(self.events)
-        return RunResult(
-            events=np.array(self.events), trust=self.trust[:n],
-            commands=np.array(self.commands) if self.commands else None,
-            responsibility={k: np.array(v) for k, v in self.lam.items() if v},
-            contexts=dict(self.names),
-            poses=np.array(self.poses) if self.poses else None, bumps=self.bumps, summary=summary)

@@ -259,9 +259,13 @@ def test_train_needs_labelled_demonstrations():
 
 
 def test_running_untrained_is_a_clear_error():
+    from hpsl.session import SessionError
+
     stack = Stack([ObservationLayer(ObservationParams(eps=0.3))])
-    with pytest.raises(LayerError, match="'observation' .*has not been trained"):
-        stack.run(Replay(rotation_events(1, 5)), 5)
+    recorder = MessageRecorder()
+    with pytest.raises(SessionError, match=r"the stack has not been trained; call stack.train\(demonstrations\) first"):
+        stack.run(Replay(rotation_events(1, 5)), 5, sinks=[recorder])
+    assert recorder.messages == {}  # refused before the first tick
 
 
 def test_from_spec_builds_through_the_registry(demos):
@@ -395,9 +399,9 @@ def test_summary_mode_of_a_replay_has_no_poses_or_regions():
 
 
 def test_summary_path_is_thinned_to_a_bounded_size(demos, monkeypatch):
-    import hpsl.stack
+    import hpsl.session
 
-    monkeypatch.setattr(hpsl.stack, "SUMMARY_PATH_POINTS", 4)
+    monkeypatch.setattr(hpsl.session, "SUMMARY_PATH_POINTS", 4)
     stack = two_layer().train(demos)
     full = stack.run(FakeWorld(room(), seed=5), 200, seed=3, start=WANDER_START)
     s = full.summary
