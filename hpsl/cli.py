@@ -378,10 +378,10 @@ def _apartment_options(apt: argparse.ArgumentParser) -> None:
                           "(default: 4 6 10 7)")
     apt.add_argument("--preset", choices=("controller", "paper"), default=None,
                      help="the built-in stack's observation layer: the controller preset or the papers' "
-                          "defaults (default: controller; not with --stack)")
+                          "defaults; refused with --stack (default: controller)")
     apt.add_argument("--timing", choices=("change", "fixed"), default=None,
                      help="the built-in stack learns the events where something changes, or every 20 Hz "
-                          "event (default: change; not with --stack)")
+                          "event; refused with --stack (default: change)")
     apt.add_argument("--stack", default=None, metavar="SPEC.json",
                      help="train and run the stack this JSON spec describes (hpsl.Stack.from_spec: "
                           "layers, modules, seed; registered names, installed plugins too) instead of "

@@ -86,7 +86,7 @@ def test_the_help_says_the_defaults_and_what_stack_refuses(capsys):
     with pytest.raises(SystemExit):
         cli.main(["apartment", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "(default: controller; not with --stack)" in text and "(default: change; not with --stack)" in text
+    assert "refused with --stack (default: controller)" in text and "refused with --stack (default: change)" in text
     assert "--preset and --timing are refused with it" in text
 
 
