@@ -262,10 +262,12 @@ class _Level:
             cap = self.rows.data.shape[0]
             self.out_idx, self.out_s = np.empty(cap, np.int64), np.empty(cap)
         dim = e_s.size
-        # dimensions bounded for every root before only the roots still in reach go on
-        per = _kernels.UNITS if mode == 0 else (_kernels.UNITS ** 2 if mode == 1 else 0)
-        first = dim if per == 0 and limit > _kernels.UNITS else (
-            min(dim, 2 if per == 0 else int(limit // per) + 3))
+        # dimensions bounded for every root before only the roots still in reach go on:
+        # enough that a root a whole cone off in each is past the radius (one for a max)
+        if mode >= 2:
+            first = min(dim, 2)
+        else:
+            first = min(dim, int(limit // (_kernels.UNITS if mode == 0 else _kernels.UNITS ** 2)) + 3)
         k = _kernels.root_scan()(self.quant.data, self.quant.n, n, self.qorder, self.cond.data, self.rows.data,
                                  e_s, first, mode, limit, self.out_idx, self.out_s)
         self.quant.n = n
