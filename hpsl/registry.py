@@ -182,6 +182,7 @@ layers.register("bayesian-context", "hpsl.layers.context:BayesianContextLayer")
 layers.register("psl-context", "hpsl.layers.psl_context:PSLContextLayer")
 layers.register("clamped-context", "hpsl.layers.context:ClampedContextLayer")
 layers.register("switching-context", "hpsl.layers.switching:SwitchingContextLayer")
+layers.register("recognition", "hpsl.layers.switching:RecognitionLayer")
 layers.register("alternating-observation", "hpsl.layers.alternating:AlternatingObservationLayer")
 
 modules = Registry("module", autoload=True)

@@ -67,12 +67,15 @@ def _save_or_rescue(path: Path, demos: list[Any]) -> Path:
 
 
 def _replay(stack: Any, events: np.ndarray, layout: Any, rate: float, seed: int) -> dict[str, Any]:
-    """Recognition of one recorded demonstration: the context layer's per-tick output."""
+    """Recognition of one recorded demonstration: the recognition layer's per-tick output
+    (the context layer's where the stack has no recognition layer), and the context layer's λ."""
     from hpsl.stack import Replay
 
     res = stack.run(Replay(events, layout=layout, dt=1.0 / rate), len(events), seed=seed)
-    return {"dominant": res.dominant("context"), "contexts": res.contexts["context"],
-            "responsibility": res.responsibility["context"]}
+    layer = "recognition" if "recognition" in res.responsibility else "context"
+    return {"layer": layer, "dominant": res.dominant(layer), "contexts": res.contexts[layer],
+            "responsibility": res.responsibility[layer], "control": res.responsibility["context"],
+            "control_contexts": res.contexts["context"]}
 
 
 def _drive(stack: Any, sim: str, description: Any, world_seed: int, ticks: int, seed: int,
@@ -157,7 +160,9 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
     -------
     dict
         ``recognition`` (behavior -> share of ticks the right context dominated),
-        ``recognition_error``, ``runs`` (one dict per start), ``library_size``.
+        ``recognition_error`` (both of the recognition layer where the stack has one,
+        ``recognized_by`` names the layer), ``control_recognition_error`` (the same for
+        the context layer's λ, which steers), ``runs`` (one dict per start), ``library_size``.
     """
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
     import multiprocessing
@@ -242,7 +247,8 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
         if given:
             echo(f"training the given {len(stack.layers)}-layer stack on {total} recorded events ...")
         else:
-            echo(f"training a 2-layer stack ({preset} preset) on {which} ...")
+            beside = " and a recognition layer beside them" if "recognition" in {n.name for n in stack.layers} else ""
+            echo(f"training a 2-layer stack ({preset} preset){beside} on {which} ...")
         stack.train(demos)
         library = len(stack.state("observation").backend)
         stack_path = out / "stack.npz"
@@ -274,20 +280,25 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
 
-    echo("recognizing held-out demonstrations (replayed, no control):")
+    replays = done[:len(tests)]
+    by = replays[0]["layer"] if replays else "context"
+    echo(f"recognizing held-out demonstrations (replayed, no control; the {by} layer):")
     recognition: dict[str, float] = {}
-    lam_all, truth_all = [], []
-    for name, rec in zip(behaviors, done[:len(tests)]):
+    lam_all, truth_all, control_all = [], [], []
+    for name, rec in zip(behaviors, replays):
         dominant = rec["dominant"]
         recognition[name] = float(np.mean([c == name for c in dominant]))
         lam_all.append(rec["responsibility"])
         truth_all.append(template([name] * len(dominant), rec["contexts"]))
+        control_all.append((rec["control"], template([name] * len(dominant), rec["control_contexts"])))
         first = next((t for t in range(len(dominant)) if all(c == name for c in dominant[t:])), None)
         settle = f"for good after {first} ticks" if first is not None else "not for good"
         echo(f"  {name:9s}: right context on {recognition[name]:6.1%} of {len(dominant)} ticks, {settle}")
     rec_err = recognition_error(np.vstack(lam_all), np.vstack(truth_all))
+    control_err = recognition_error(np.vstack([c for c, _ in control_all]), np.vstack([t for _, t in control_all]))
     b = len(behaviors)
-    echo(f"  recognition error {rec_err:.3f} (uniform guess {2 * (b - 1) / b**2:.3f})")
+    steer = f"; the context layer's λ, which steers: {control_err:.3f}" if by != "context" else ""
+    echo(f"  recognition error {rec_err:.3f} (uniform guess {2 * (b - 1) / b**2:.3f}{steer})")
 
     echo(f"driving the robot from {len(starts)} starts, {ticks} ticks ({ticks / demos[0].rate:g} s) each "
          "(context recognized online):")
@@ -308,8 +319,8 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
     if rerun:
         echo(f"recordings: {out}/run-from-*.rrd  (open with: rerun {out}/run-from-{starts[0]}.rrd; "
              f"without a display: rerun --web-viewer {out}/run-from-{starts[0]}.rrd)")
-    return {"recognition": recognition, "recognition_error": rec_err, "runs": runs,
-            "library_size": library}
+    return {"recognition": recognition, "recognition_error": rec_err, "recognized_by": by,
+            "control_recognition_error": control_err, "runs": runs, "library_size": library}
 
 
 def run(*, quick: bool = False, workers: int | None = None, engine: str = "process",

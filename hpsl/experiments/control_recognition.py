@@ -156,14 +156,15 @@ def manual_tour(folder: RunFolder, stack_file: str | Path, *, sim: str, seed: in
     demo = teacher.demonstrate(tour_behavior(), start="7", seed=_seed(seed, 3))
     stack = Stack.load(stack_file)
     res = stack.run(Replay(demo.events, layout=demo.layout, dt=1.0 / demo.rate), len(demo.events), seed=seed)
-    contexts = list(res.contexts["context"])
-    lam = np.asarray(res.responsibility["context"], dtype=float)
+    layer = "recognition" if "recognition" in res.responsibility else "context"  # what reports, not what steers
+    contexts = list(res.contexts[layer])
+    lam = np.asarray(res.responsibility[layer], dtype=float)
     truth = list(demo.step_labels)
     # judged: the ticks of a behavior the stack knows (all but the bedroom leg for the four contexts)
     judged = np.array([t in contexts for t in truth])
     if not judged.any():
         raise ValueError(f"the stack's contexts {contexts} include none of the tour's behaviors")
-    dominant = np.array(res.dominant("context"))
+    dominant = np.array(res.dominant(layer))
     right = float(np.mean(dominant[judged] == np.array(truth)[judged]))
     err = recognition_error(lam[judged], template([t for t in truth if t in contexts], contexts))
     legs = []
@@ -175,14 +176,15 @@ def manual_tour(folder: RunFolder, stack_file: str | Path, *, sim: str, seed: in
     dt = 1.0 / demo.rate
     echo(f"  manual tour: {len(truth)} ticks ({len(truth) * dt:.0f} s), legs "
          + ", ".join(f"{lab} {first * dt:.0f}-{(first + n) * dt:.0f} s" for lab, first, n in legs))
-    echo(f"  right context on {right:.1%} of the ticks with a demonstrated behavior; recognition error {err:.3f}")
+    echo(f"  right context on {right:.1%} of the ticks with a demonstrated behavior; recognition error {err:.3f} "
+         f"(the {layer} layer)")
     figure = None
     if plots:
         figure = _plot_tour(folder.file("tour-responsibility.png"), lam, contexts, legs, dt)
         echo(f"  figure {figure}")
     save_demonstrations(folder.file("tour.npz"), [demo])
     return {"ticks": len(truth), "seconds": len(truth) * dt, "legs": legs, "right_share": right,
-            "recognition_error": err, "figure": None if figure is None else figure.name}
+            "recognition_error": err, "recognized_by": layer, "figure": None if figure is None else figure.name}
 
 
 def _plot_tour(path: Path, lam: np.ndarray, contexts: list[str], legs: list[list[Any]], dt: float) -> Path:

@@ -202,14 +202,19 @@ class SkillHMM:
 
 # --------------------------------------------------------------------------- the table
 
-def _score(lams, tests) -> tuple[float, list[float], list[int]]:
+HOLD = 20
+"""Symbols the argmax must keep the new skill for the "held" lag (:func:`hpsl.psl.switch_lags`)."""
+
+
+def _score(lams, tests) -> tuple[float, list[float], list[int], list[int]]:
     from hpsl.psl import recognition_error, switch_lags
 
-    errs, lags = [], []
+    errs, lags, held = [], [], []
     for lam, (_, truth) in zip(lams, tests):
         errs.append(recognition_error(lam, truth))
         lags.extend(switch_lags(lam, truth))
-    return float(np.mean(errs)), errs, lags
+        held.extend(switch_lags(lam, truth, hold=HOLD))
+    return float(np.mean(errs)), errs, lags, held
 
 
 def recognition_table(seed: int, *, demos: int = 10, tests: int = 10, nu: int = 10, lags: Sequence[int] = (25, 50),
@@ -217,7 +222,7 @@ def recognition_table(seed: int, *, demos: int = 10, tests: int = 10, nu: int = 
                       echo: Printer = print) -> dict[str, Any]:
     """Every method of this module on one seed's Paper V task.
 
-    Returns ``{"methods": {name: {"error", "per_run", "lags"}}, "settings": the
+    Returns ``{"methods": {name: {"error", "per_run", "lags", "held_lags"}}, "settings": the
     recognizer's chosen settings, "cv": its leave-one-out score, "seconds": {...}}``.
     Peers with settings (``nu``, HMM states) appear once per setting; the caller picks
     the best (:func:`best_of`).
@@ -232,8 +237,8 @@ def recognition_table(seed: int, *, demos: int = 10, tests: int = 10, nu: int = 
     methods: dict[str, dict[str, Any]] = {}
 
     def add(name: str, lams) -> None:
-        err, per, lg = _score(lams, cases)
-        methods[name] = {"error": err, "per_run": per, "lags": lg}
+        err, per, lg, held = _score(lams, cases)
+        methods[name] = {"error": err, "per_run": per, "lags": lg, "held_lags": held}
 
     t0 = time.perf_counter()
     alone, together = {}, DiscretePSL()
@@ -283,6 +288,14 @@ def recognition_table(seed: int, *, demos: int = 10, tests: int = 10, nu: int = 
             echo("  HMM peer skipped: hmmlearn is not installed (pip install 'hpsl[peers]')")
     return {"methods": methods, "settings": dict(rec.settings), "cv": rec.cv[0][1] if rec.cv else None,
             "seconds": timing}
+
+
+def _by_kind(lags: Sequence[int]) -> str:
+    """Median lag of the first and of the second switch of every test (Load -> Corridor, Corridor -> Unload)."""
+    lg = np.asarray(lags)
+    if lg.size < 2 or lg.size % 2:
+        return "-"
+    return f"{np.median(lg[0::2]):.1f} / {np.median(lg[1::2]):.1f}"
 
 
 def best_of(errors: Mapping[str, Sequence[float]]) -> dict[str, str]:
@@ -346,7 +359,8 @@ def corridor_recognition_job(*, demos_per_skill: int = 10, tests: int = 10, nu: 
          f"{2 * (b - 1) / b**2:.3f}; Paper V: PSLH 0.147, PSLE 0.217):")
     for method, errs in errors.items():
         echo(f"    {method}: {np.mean(errs):.3f} (runs {min(errs):.3f}-{max(errs):.3f})")
-    echo(f"  segments, online: median switch lag {np.median(lags):.1f} symbols (max {max(lags)})")
+    echo(f"  segments, online: median switch lag {np.median(lags):.1f} symbols (max {max(lags)}; "
+         f"Load -> Corridor / Corridor -> Unload {_by_kind(lags)})")
     return {"errors": {m: float(np.mean(e)) for m, e in errors.items()}, "per_run": errors,
             "settings": dict(rec.settings), "lags": lags}
 
@@ -370,6 +384,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
                          "seeds": params["seeds"]})
     per_seed: dict[str, list[float]] = {}
     lags: dict[str, list[int]] = {}
+    held: dict[str, list[int]] = {}
     per_run: dict[str, list[float]] = {}
     settings = {}
     for s in params["seeds"]:
@@ -380,6 +395,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
         for name, m in res["methods"].items():
             per_seed.setdefault(name, []).append(m["error"])
             lags.setdefault(name, []).extend(m["lags"])
+            held.setdefault(name, []).extend(m["held_lags"])
             per_run.setdefault(name, []).extend(m["per_run"])
         echo(f"  seed {s}: {time.perf_counter() - t1:.1f} s; recognizer settings {res['settings']}; "
              f"segments {res['methods']['segments (online)']['error']:.3f}")
@@ -394,15 +410,20 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
                                                            else f"{np.mean(errs):.3f}",
                                                            f"{min(errs):.3f}-{max(errs):.3f}",
                                                            f"{np.median(lg):.1f} / {max(lg)}",
+                                                           _by_kind(lg), f"{np.median(held[name]):.1f}",
                                                            paper.get(name.split(" (")[0], "-")])
-    header = ["method"] + [f"seed {s}" for s in params["seeds"]] + ["mean", "range", "lag median / max", "paper"]
+    header = ["method"] + [f"seed {s}" for s in params["seeds"]] + ["mean", "range", "lag median / max",
+                                                                    "lag median L->C / C->U", f"lag held {HOLD}, median",
+                                                                    "paper"]
     notes = [f"{params['tests']} whole-task test runs per seed, {params['demos']} demonstrations per skill; "
              f"PSLE/PSLH window nu = {params['nu']}; a uniform guess over three skills scores 0.444",
              "segments: the recognizer's settings chosen by leave-one-out on each seed's training "
              "demonstrations only: " + "; ".join(f"seed {s} {v}" for s, v in settings.items()),
              "online rows use events up to t; 'lag L' rows wait for event t + L (not online)",
              "lag: symbols from a true switch until the argmax names the new skill (median / max over all "
-             "switches; for the lagged rows, add L for the delay in real time)",
+             "switches; for the lagged rows, add L for the delay in real time); by switch: Load -> Corridor and "
+             f"Corridor -> Unload apart; held {HOLD}: until the argmax names the new skill and keeps it for "
+             f"{HOLD} symbols (benchmarks/recognition_lag.py: where the lag comes from)",
              "peers (Markov-1 window, kNN window, HMM) are shown with the best of their settings on these "
              "tests: " + ", ".join(best[f] for f in ("Markov-1 window", "kNN window", "HMM") if f in best)]
     if not hmmlearn_available():
@@ -412,5 +433,5 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     folder.finish(workers=workers, engine=engine, wall_s=round(time.perf_counter() - t0, 3),
                   note="runs serially in this process")
     errors = {n.split(" (")[0] if n.startswith(("PSLE", "PSLH")) else n: float(np.mean(v)) for n, v in per_seed.items()}
-    return {"errors": errors, "per_seed": per_seed, "per_run": per_run, "lags": lags, "best": best,
+    return {"errors": errors, "per_seed": per_seed, "per_run": per_run, "lags": lags, "held_lags": held, "best": best,
             "settings": settings, "folder": str(folder.path)}

@@ -12,7 +12,7 @@ SWITCHING_STAY = 0.999
 
 
 def apartment_stack(preset: str = "controller", *, timing: str = "change", context: Any = None,
-                    seed: int | None = 0, **observation: Any) -> Any:
+                    recognition: Any = True, seed: int | None = 0, **observation: Any) -> Any:
     """The untrained two-layer stack of the apartment experiments and the ``hpsl`` job.
 
     ``stack.train(demonstrations)`` on the teacher's raw demonstrations gives exactly
@@ -35,6 +35,12 @@ def apartment_stack(preset: str = "controller", *, timing: str = "change", conte
         0.046 against 0.066, and cases 8-10 of Paper VII's table reached 60/60 against
         59/60 on the same starts and seeds), or a layer for its place, e.g.
         ``ClampedContextLayer(responsibilities={"ToTV": 1})`` to command a behavior.
+    recognition
+        With the controller preset, ``True`` (default) adds the recognition layer
+        (:class:`hpsl.layers.RecognitionLayer`, its default settings): it reports which behavior is
+        going on, on ``recognition/responsibility``, and steers nothing (the robot
+        drives the same with or without it); ``False``: none; or a layer for its place.
+        The paper preset has none unless given one.
     seed
         The stack's seed.
     observation
@@ -52,4 +58,10 @@ def apartment_stack(preset: str = "controller", *, timing: str = "change", conte
         params = ObservationParams(timing=timing, **observation)
     if context is None:
         context = BayesianContextLayer(ContextParams(stay=SWITCHING_STAY) if preset == "controller" else None)
-    return Stack([ObservationLayer(params), context], default_modules(), seed=seed)
+    layers = [ObservationLayer(params), context]
+    if recognition is True and preset == "controller":
+        from hpsl.layers import RecognitionLayer
+        layers.append(RecognitionLayer())
+    elif recognition not in (True, False, None):
+        layers.append(recognition)
+    return Stack(layers, default_modules(), seed=seed)

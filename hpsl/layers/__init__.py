@@ -9,12 +9,12 @@ from hpsl.layers.messages import (
 )
 from hpsl.layers.observation import ObservationLayer, ObservationParams, ObservationState
 from hpsl.layers.psl_context import PSLContextLayer, PSLContextParams, PSLContextState, context_sequences
-from hpsl.layers.switching import SwitchingContextLayer, SwitchingParams, SwitchingState
+from hpsl.layers.switching import RecognitionLayer, SwitchingContextLayer, SwitchingParams, SwitchingState
 
 __all__ = [
     "BayesianContextLayer", "ClampedContextLayer", "ClampedParams", "Command", "ContextLayerBase", "ContextMatch", "ContextParams", "ContextState",
     "EventPrediction", "ExpectedObservation", "LaserScan", "Layer", "LayerBase", "LayerState",
     "ObservationLayer", "ObservationParams", "ObservationState", "PSLContextLayer", "PSLContextParams",
     "PSLContextState", "Responsibility", "UNDECIDED", "dominant_context", "RobotEvent", "RobotPose", "RunInfo", "context_sequences",
-    "SwitchingContextLayer", "SwitchingParams", "SwitchingState",
+    "RecognitionLayer", "SwitchingContextLayer", "SwitchingParams", "SwitchingState",
 ]

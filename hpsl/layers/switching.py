@@ -20,6 +20,15 @@ likelihood of the event that arrived weighs each context. The likelihood is eith
 
 ``temper`` raises the likelihood to a power below 1 where consecutive events are
 far from independent (a 20 Hz stream repeats itself).
+
+``durations=True`` replaces the constant ``stay`` by explicit segment durations
+(:func:`hpsl.psl.segment_step`, a hidden semi-Markov model's filter): each context's
+durations are a log-normal fitted to its demonstrations' lengths in ticks (log-sd at
+least ``spread``), so a context is hard to leave early in its segment and easy to leave
+once it has lasted as long as its demonstrations.
+
+:class:`RecognitionLayer` is this layer beside the hierarchy rather than in it: it
+reports which behavior is going on and steers nothing.
 """
 
 from __future__ import annotations
@@ -33,9 +42,9 @@ import numpy as np
 from hpsl.bus import Input, Topic, delayed
 from hpsl.layers.base import Inputs, Outputs, labels_in_order, learner_from_bytes, learner_to_bytes
 from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _positive, _unit
-from hpsl.layers.messages import RobotEvent
+from hpsl.layers.messages import ContextMatch, RobotEvent
 
-__all__ = ["SwitchingContextLayer", "SwitchingParams", "SwitchingState"]
+__all__ = ["RECOGNITION_SIGMA2", "RecognitionLayer", "SwitchingContextLayer", "SwitchingParams", "SwitchingState"]
 
 LIKELIHOODS = ("fuzzy", "discrete")
 
@@ -69,6 +78,15 @@ class SwitchingParams:
         Exponent of the likelihood, in (0, 1].
     top_down
         Smallest share of the prior kept by the context the layer above predicts next.
+    durations
+        Explicit segment durations learned from the demonstrations' lengths (True)
+        instead of the constant ``stay`` (False, the default).
+    spread
+        Smallest log-standard deviation of a duration (``durations=True`` only).
+    ceiling
+        Largest hazard of a segment ending (``durations=True`` only;
+        :func:`hpsl.psl.duration_hazards`): a context that goes on longer than its
+        demonstrations is not forced out while the evidence holds it.
     """
 
     likelihood: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(LIKELIHOODS))
@@ -79,6 +97,19 @@ class SwitchingParams:
     cell: float | tuple[float, ...] | None = attrs.field(default=None, converter=_cell_converter)
     temper: float = attrs.field(default=1.0, validator=_unit("temper"))
     top_down: float = attrs.field(default=0.1, validator=_unit("top_down"))
+    durations: bool = attrs.field(default=False)
+    spread: float = attrs.field(default=0.1, validator=_positive)
+    ceiling: float = attrs.field(default=0.05)
+
+    @durations.validator
+    def _check_durations(self, _a: Any, value: Any) -> None:
+        if not isinstance(value, bool):
+            raise ValueError(f"durations must be True or False, got {value!r}")
+
+    @ceiling.validator
+    def _check_ceiling(self, _a: Any, value: Any) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value <= 1.0:
+            raise ValueError(f"ceiling must be a number in (0, 1], got {value!r}")
 
     @stay.validator
     def _check_stay(self, _a: Any, value: Any) -> None:
@@ -98,9 +129,12 @@ class SwitchingParams:
 
 class SwitchingState(ContextState):
     """Adds, for discrete likelihoods, the quantisation, the per-context libraries and
-    event frequencies (learned), and the recent symbols (running)."""
+    event frequencies (learned), and the recent symbols (running); for explicit
+    durations, the hazards (learned) and the filter's state over (context, duration)
+    (running)."""
 
     def __init__(self, seed: int | None = None):
+        self.hazards: np.ndarray | None = None
         self.cell: np.ndarray | None = None
         self.libraries: dict[str, Any] = {}
         self.frequencies: dict[str, dict[tuple, int]] = {}
@@ -115,11 +149,20 @@ class SwitchingState(ContextState):
                     "frequencies": {c: [[list(k), n] for k, n in f.items()] for c, f in self.frequencies.items()}}
             arrays = {**arrays, "cell": self.cell,
                       **{f"library{i}": learner_to_bytes(lib) for i, lib in enumerate(self.libraries.values())}}
+        if self.hazards is not None:
+            arrays = {**arrays, "hazards": self.hazards}
         return meta, arrays
 
     def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         from hpsl.psl import ArbitratedPSL
 
+        self.hazards = None
+        if "hazards" in arrays:
+            haz = np.asarray(arrays["hazards"], dtype=float)
+            if haz.ndim != 2 or haz.shape[0] != len(meta["contexts"]) or haz.shape[1] == 0 \
+                    or not np.all((haz >= 0) & (haz <= 1)):
+                raise ValueError(f"hazards must be (contexts, D) values in [0, 1], got shape {haz.shape}")
+            self.hazards = haz
         if "cell" in arrays:
             self.cell = np.asarray(arrays["cell"], dtype=float)
             self.alphabet = int(meta["alphabet"])
@@ -133,10 +176,12 @@ class SwitchingState(ContextState):
     def _clear_running(self) -> None:
         super()._clear_running()
         self.symbols: deque = deque(maxlen=max(1, self.order))
+        self.alpha: np.ndarray | None = None  # the duration filter's state; None before the first event
 
     def _snapshot(self) -> dict[str, Any]:
         snap = super()._snapshot()
         snap.update(symbols=tuple(self.symbols), alphabet=self.alphabet,
+                    alpha=None if self.alpha is None else self.alpha.copy(),
                     frequencies={c: tuple(sorted(f.items())) for c, f in self.frequencies.items()})
         return snap
 
@@ -191,8 +236,20 @@ class SwitchingContextLayer(ContextLayerBase):
         """Learn the context names and, for discrete likelihoods, one library per context."""
         from hpsl.psl import ArbitratedPSL
 
+        from hpsl.psl import duration_hazards
+
         contexts = labels_in_order(demonstrations)
         state.contexts = contexts
+        state.hazards = None
+        if self.params.durations:
+            lengths: dict[str, list[int]] = {c: [] for c in contexts}
+            for i, d in enumerate(demonstrations):
+                n = len(getattr(d, "events", ()))
+                if n == 0:
+                    raise ValueError(f"{self.name!r}: demonstration #{i} has no events; durations need their lengths")
+                lengths[d.label].append(n)
+            state.hazards = duration_hazards([lengths[c] for c in contexts], self.params.spread,
+                                             ceiling=self.params.ceiling)
         if self.discrete:
             p = self.params
             events = []
@@ -257,14 +314,76 @@ class SwitchingContextLayer(ContextLayerBase):
         return like
 
     def step(self, state: SwitchingState, tick: int, inputs: Inputs) -> Outputs:
-        from hpsl.psl import switching_responsibilities
+        from hpsl.psl import segment_step, switching_responsibilities
 
         self._check_ready(state)
         prior = self._with_top_down(state, state.lam, inputs)
         like = self._likelihood(state, inputs)
-        if like is None:
+        if self.params.durations:
+            if state.hazards is None:
+                raise ValueError(f"{self.name!r}: durations=True but no hazards were learned; train the stack again")
+            if state.alpha is not None and not np.array_equal(prior, state.lam):
+                # the layer above moved the prior: rescale each context's durations to it
+                marg = state.alpha.sum(axis=1)
+                scale = np.divide(_normalised(prior), marg, out=np.zeros_like(marg), where=marg > 0)
+                state.alpha = state.alpha * scale[:, None]
+            if like is None:
+                like = np.ones(len(state.contexts))
+            state.alpha, state.lam = segment_step(state.alpha, like ** self.params.temper, state.hazards,
+                                                  prior=_normalised(prior) if state.alpha is None else None)
+        elif like is None:
             state.lam = _normalised(prior)
         else:
             state.lam = switching_responsibilities((like ** self.params.temper)[None, :], stay=self.params.stay,
                                                    prior=_normalised(prior))[0]
         return self._publish(state, tick)
+
+
+#: σ² of the recognition layer's fuzzy likelihood, with explicit durations (spread 0.1): the
+#: candidate with the lowest error in a 2-fold cross-validation on the apartment's 40 training
+#: demonstrations (``benchmarks/cv_recognition_layer.py``, docs/recognition.md).
+RECOGNITION_SIGMA2 = 0.2
+
+
+class RecognitionLayer(SwitchingContextLayer):
+    """A switching context layer that reports which behavior is going on and steers nothing.
+
+    Recognition (what is reported) and control (the ``λ`` the observation layer mixes
+    its contexts with) need not use the same posterior: a sharp likelihood names the
+    behavior sooner and holds it better, but a ``λ`` that follows a few bad matches
+    switches the robot's behavior as well. This layer sits beside the hierarchy, not
+    in it: it reads the observation layer's per-context matches from ``match_topic``
+    (and, with ``likelihood="discrete"``, the events from ``event_topic``) by name,
+    publishes ``<name>/responsibility`` (default name ``"recognition"``), and no layer
+    reads it, so the control path is the same with or without it. Put it last in the
+    stack's layers::
+
+        Stack([ObservationLayer(...), BayesianContextLayer(...), RecognitionLayer()], modules)
+
+    and read ``result.responsibility["recognition"]``. Its default parameters are a
+    :class:`SwitchingParams` with ``σ² = RECOGNITION_SIGMA2`` (0.2) and explicit
+    durations (``durations=True``, ``spread`` 0.1, hazard ceiling 0.05), the
+    apartment's cross-validated choice.
+    """
+
+    default_name = "recognition"
+    spec_fields = ("event_topic", "match_topic")
+    connect = None  # not wired into the hierarchy by Stack: it names its own topics
+
+    def __init__(self, params: SwitchingParams | None = None, *, name: str | None = None, period: int = 1,
+                 match_topic: str = "observation/match", event_topic: str = "robot/event"):
+        if params is None:
+            params = SwitchingParams(sigma2=RECOGNITION_SIGMA2, durations=True, spread=0.1)
+        if not isinstance(match_topic, str) or not match_topic:
+            raise ValueError(f"match_topic must be a topic name, got {match_topic!r}")
+        if period != 1:
+            raise ValueError(f"{name or self.default_name!r}: a recognition layer reads every match and must "
+                             f"run every tick (period=1), got period={period!r}")
+        super().__init__(params, name=name, period=period, below=Topic(match_topic, ContextMatch), above=None,
+                         event_topic=event_topic)
+        self.match_topic = match_topic
+
+    @property
+    def down_topic(self) -> None:
+        """Nothing: the layer below does not read this layer (it reports, it does not steer)."""
+        return None

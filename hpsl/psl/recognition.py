@@ -9,7 +9,10 @@
   :func:`predictive_likelihoods` (each behavior's library's probability of the event
   that arrives, discrete) or :func:`fuzzy_likelihoods` (per-context memberships);
   :func:`switching_recognition` chains the discrete pair (issue 9).
-- :func:`switch_lags`: how long after each true switch the argmax follows.
+- :func:`segment_responsibilities` (:func:`segment_step` one tick at a time): the same
+  filter with explicit segment durations (a hidden semi-Markov model).
+- :func:`switch_lags`: how long after each true switch the argmax follows;
+  :func:`evidence_lags`: how long the evidence since the switch takes to favour it.
 
 Learners are used through their public methods only (``predict``, ``explain``), so
 discrete and fuzzy libraries both work where the method says so.
@@ -395,24 +398,70 @@ def fuzzy_likelihoods(library, events, sigma2: float = 5.0) -> np.ndarray:
     return out
 
 
-def switch_lags(lam, truth) -> list[int]:
-    """Steps from each true switch until the argmax of ``lam`` first names the new behavior.
+def switch_lags(lam, truth, hold: int = 1) -> list[int]:
+    """Steps from each true switch until the argmax of ``lam`` names the new behavior.
 
-    ``truth`` is the one-hot template (T, B). A switch never followed before the next
-    one (or the end) counts the whole segment. Returns one lag per switch, in order.
+    ``truth`` is the one-hot template (T, B). With ``hold=1`` (the default) the lag
+    ends at the first step whose argmax is the new behavior; with ``hold=n`` at the
+    first step from which it stays the new behavior for ``n`` steps (or to the end of
+    the segment), so a brief flicker towards it does not count. A switch never
+    followed before the next one (or the end) counts the whole segment. Returns one
+    lag per switch, in order.
     """
     lam = np.asarray(lam, dtype=np.float64)
     truth = np.asarray(truth, dtype=np.float64)
     if lam.shape != truth.shape or lam.ndim != 2 or lam.shape[0] == 0:
         raise ValueError(f"lam {lam.shape} and truth {truth.shape} must both be (T, B), T >= 1")
+    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
+        raise ValueError(f"hold must be an int >= 1 (steps), got {hold!r}")
     label = truth.argmax(axis=1)
     guess = lam.argmax(axis=1)
     starts = np.flatnonzero(np.diff(label)) + 1
     ends = np.append(starts[1:], len(label))
     lags = []
     for a, b in zip(starts.tolist(), ends.tolist()):
-        hit = np.flatnonzero(guess[a:b] == label[a])
-        lags.append(int(hit[0]) if hit.size else b - a)
+        right = guess[a:b] == label[a]
+        lag = b - a
+        for k in np.flatnonzero(right).tolist():
+            if right[k:k + hold].all():
+                lag = k
+                break
+        lags.append(int(lag))
+    return lags
+
+
+def evidence_lags(likelihoods, truth, hold: int = 1) -> list[int]:
+    """Per true switch, how long the evidence takes to favour the new behavior.
+
+    For a switch from ``a`` to ``b`` at step ``s``, ``c_k = Σ_{s..s+k} log L(b) - log L(a)``
+    is the log-likelihood ratio of the events since the switch (what a filter that knew
+    the switch time and the two candidates would weigh). The lag is the first ``k``
+    from which ``c`` stays above 0 for ``hold`` steps (or to the end of the segment); the
+    whole segment if never. A recognizer that holds the new behavior sooner than this
+    does so on its prior, not on the evidence.
+    """
+    like = _check_likelihoods(likelihoods)
+    truth = np.asarray(truth, dtype=np.float64)
+    if like.shape != truth.shape:
+        raise ValueError(f"likelihoods {like.shape} and truth {truth.shape} must both be (T, B)")
+    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
+        raise ValueError(f"hold must be an int >= 1 (steps), got {hold!r}")
+    with np.errstate(divide="ignore"):
+        logl = np.log(like)
+    label = truth.argmax(axis=1)
+    starts = np.flatnonzero(np.diff(label)) + 1
+    ends = np.append(starts[1:], len(label))
+    lags = []
+    for a, b in zip(starts.tolist(), ends.tolist()):
+        diff = logl[a:b, label[a]] - logl[a:b, label[a - 1]]
+        diff = np.where(np.isnan(diff), 0.0, diff)
+        ahead = np.cumsum(diff) > 0
+        lag = b - a
+        for k in np.flatnonzero(ahead).tolist():
+            if ahead[k:k + hold].all():
+                lag = k
+                break
+        lags.append(int(lag))
     return lags
 
 
@@ -437,7 +486,7 @@ def _check_prior(prior, b: int) -> np.ndarray:
 
 
 def duration_hazards(lengths: Sequence[Sequence[int]], spread: float = 0.1,
-                     horizon: int | None = None) -> np.ndarray:
+                     horizon: int | None = None, ceiling: float = 1.0) -> np.ndarray:
     """Per behavior, the chance that a segment ends after its ``d``-th event, from demonstration lengths.
 
     A log-normal is fitted to each behavior's lengths (its log-standard deviation at
@@ -455,6 +504,11 @@ def duration_hazards(lengths: Sequence[Sequence[int]], spread: float = 0.1,
     horizon
         Longest duration modelled (default: the longest mean plus six standard
         deviations, at most twice the longest demonstration).
+    ceiling
+        Largest hazard, in (0, 1] (default 1: none). Past the lengths demonstrated a
+        log-normal's hazard nears 1, so a behavior that goes on longer than every
+        demonstration of it is forced out whatever the evidence; a ceiling ``h`` makes
+        staying cost ``-log(1 - h)`` nats a step instead, which evidence can outweigh.
     """
     if not lengths or any(len(ls) == 0 for ls in lengths):
         raise ValueError("duration_hazards needs at least one length for every behavior")
@@ -469,6 +523,8 @@ def duration_hazards(lengths: Sequence[Sequence[int]], spread: float = 0.1,
         horizon = int(min(2 * longest, np.ceil(np.exp(top))))
     if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
         raise ValueError(f"horizon must be a positive int, got {horizon!r}")
+    if isinstance(ceiling, bool) or not (isinstance(ceiling, (int, float)) and 0 < ceiling <= 1):
+        raise ValueError(f"ceiling must be a number in (0, 1], got {ceiling!r}")
     d = np.arange(1, int(horizon) + 1, dtype=np.float64)
     out = np.empty((len(arr), d.size))
     for b, a in enumerate(arr):
@@ -478,7 +534,7 @@ def duration_hazards(lengths: Sequence[Sequence[int]], spread: float = 0.1,
         p = np.exp(logp - logp.max())
         p /= p.sum()
         survive = np.cumsum(p[::-1])[::-1]  # P(D >= d)
-        out[b] = np.clip(p / np.maximum(survive, 1e-300), 1e-12, 1.0)
+        out[b] = np.clip(p / np.maximum(survive, 1e-300), 1e-12, ceiling)
     return out
 
 
@@ -522,6 +578,33 @@ def segment_responsibilities(likelihoods, hazards, prior=None) -> np.ndarray:
     like = _check_likelihoods(likelihoods)
     haz = _check_hazards(hazards, like.shape[1])
     return _segment_forward(like[None], haz[None], _check_prior(prior, like.shape[1]))[0]
+
+
+def segment_step(alpha, likelihood, hazards, prior=None) -> tuple[np.ndarray, np.ndarray]:
+    """One tick of :func:`segment_responsibilities`, for a filter that runs online.
+
+    ``alpha`` is the filter's state after the previous event, shape ``(B, D)``
+    (behavior, duration so far), or ``None`` before the first event: the stream then
+    begins with a segment (duration 1) distributed as ``prior`` (default uniform).
+    Returns ``(alpha, λ)`` after the event whose likelihoods are ``likelihood`` (B,);
+    running it over a stream gives exactly :func:`segment_responsibilities`.
+    """
+    like = np.asarray(likelihood, dtype=np.float64)
+    if like.ndim != 1 or like.size == 0 or not (np.all(np.isfinite(like)) and np.all(like >= 0)):
+        raise ValueError(f"likelihood must be a non-empty vector of finite values >= 0, got {likelihood!r}")
+    haz = _check_hazards(hazards, like.size)
+    if alpha is None:
+        state = np.zeros(haz.shape)
+        state[:, 0] = _check_prior(prior, like.size)
+    else:
+        state = np.asarray(alpha, dtype=np.float64)
+        if state.shape != haz.shape or not (np.all(np.isfinite(state)) and np.all(state >= 0)) or state.sum() <= 0:
+            raise ValueError(f"alpha must be {haz.shape} finite values >= 0, not all 0")
+        state = _segment_transition(state, haz)
+    post = state * like[:, None]
+    total = post.sum()
+    state = post / total if total > 0 else state / state.sum()
+    return state, state.sum(axis=1)
 
 
 def _segment_forward(like: np.ndarray, haz: np.ndarray, prior: np.ndarray) -> np.ndarray:

@@ -110,3 +110,74 @@ def test_bad_parameters_and_data_are_refused():
     layer = SwitchingContextLayer(SwitchingParams(likelihood="discrete", cell=1.0)).connect(MATCH, None)
     with pytest.raises(ValueError, match="different dimensions"):
         layer.train(layer.new_state(), mixed)
+
+
+def test_durations_form_is_the_segment_filter_tick_by_tick():
+    from hpsl.psl import duration_hazards, segment_responsibilities
+
+    layer = SwitchingContextLayer(SwitchingParams(sigma2=0.5, durations=True, spread=0.2)).connect(MATCH, None)
+    state = layer.new_state()
+    demos = rotation_demonstrations()
+    layer.train(state, demos)
+    np.testing.assert_allclose(state.hazards, duration_hazards([[40], [40]], 0.2, ceiling=0.05))
+    rng = np.random.default_rng(3)
+    matches = np.clip(np.vstack([rng.normal([0.8, 0.2], 0.2, (25, 2)), rng.normal([0.2, 0.8], 0.2, (35, 2))]), 0, 1)
+    got = [layer.step(state, t, {"observation/match": ContextMatch(tick=t, source="observation", contexts=("ccw", "cw"),
+                                                                   match=m)})["context/responsibility"].lam
+           for t, m in enumerate(matches)]
+    like = np.exp(-(1.0 - matches) ** 2 / (2 * 0.5))
+    np.testing.assert_allclose(got, segment_responsibilities(like, state.hazards), rtol=1e-12)
+    assert np.argmax(got[20]) == 0 and np.argmax(got[-1]) == 1
+    with pytest.raises(ValueError, match="durations"):
+        SwitchingParams(durations=1)
+
+
+def control_and_recognition(events, recognizer=None):
+    from hpsl.layers import RecognitionLayer
+
+    layers = [ObservationLayer(ObservationParams(eps=0.3)), BayesianContextLayer(ContextParams(stay=0.999))]
+    if recognizer is not None:
+        layers.append(recognizer if isinstance(recognizer, RecognitionLayer) else RecognitionLayer())
+    stack = Stack(layers).train(rotation_demonstrations() * 2)
+    return stack, stack.run(Replay(events), len(events))
+
+
+def test_recognition_layer_reports_and_steers_nothing(tmp_path):
+    from hpsl.layers import RecognitionLayer
+
+    events = np.vstack([rotation_events(1, 60), rotation_events(-1, 80, phase=60 % 8)])
+    _, alone = control_and_recognition(events)
+    stack, both = control_and_recognition(events, recognizer=True)
+    assert [n.name for n in stack.layers] == ["observation", "context", "recognition"]
+    assert stack.layers[1].above is None  # the context layer does not read the recognition layer
+    np.testing.assert_array_equal(alone.responsibility["context"], both.responsibility["context"])
+    np.testing.assert_array_equal(alone.trust, both.trust)
+    # the recognition layer (sigma2 0.2, explicit durations) reads the same matches: it follows sooner
+    dom_c, dom_r = both.dominant("context"), both.dominant("recognition")
+    lag = {name: next(t for t in range(60, len(d)) if set(d[t:]) == {"cw"}) - 60
+           for name, d in (("context", dom_c), ("recognition", dom_r))}
+    assert lag["recognition"] < lag["context"]
+    path = tmp_path / "stack.npz"
+    stack.save(path)
+    again = Stack.load(path)
+    np.testing.assert_array_equal(again.run(Replay(events), len(events)).responsibility["recognition"],
+                                  both.responsibility["recognition"])
+    with pytest.raises(ValueError, match="period"):
+        RecognitionLayer(period=2)
+    with pytest.raises(ValueError, match="match_topic"):
+        RecognitionLayer(match_topic="")
+
+
+def test_recognition_layer_with_durations_saves_its_hazards(tmp_path):
+    from hpsl.layers import RecognitionLayer
+
+    events = np.vstack([rotation_events(1, 60), rotation_events(-1, 80, phase=60 % 8)])
+    stack, res = control_and_recognition(events, RecognitionLayer(SwitchingParams(sigma2=0.5, durations=True)))
+    assert stack.state("recognition").hazards.shape[0] == 2
+    path = tmp_path / "stack.npz"
+    stack.save(path)
+    again = Stack.load(path)
+    np.testing.assert_array_equal(again.state("recognition").hazards, stack.state("recognition").hazards)
+    np.testing.assert_array_equal(again.run(Replay(events), len(events)).responsibility["recognition"],
+                                  res.responsibility["recognition"])
+    assert res.dominant("recognition")[-1] == "cw"

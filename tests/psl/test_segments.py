@@ -185,3 +185,52 @@ def test_recognizer_refuses_bad_input():
                             ({"stay": 0.0}, "stay"), ({"spread": -1.0}, "spread"), ({"durations": 1}, "durations")):
         with pytest.raises(ValueError, match=message):
             SwitchingRecognizer(**kwargs)
+
+
+def test_segment_step_runs_the_filter_online(small_case):
+    from hpsl.psl import segment_step
+
+    like, haz, _ = small_case
+    prior = np.array([0.5, 0.3, 0.2])
+    alpha, rows = None, []
+    for t in range(like.shape[0]):
+        alpha, lam = segment_step(alpha, like[t], haz, prior=prior if alpha is None else None)
+        rows.append(lam)
+    np.testing.assert_allclose(rows, segment_responsibilities(like, haz, prior), rtol=1e-12)
+    with pytest.raises(ValueError, match="alpha"):
+        segment_step(np.zeros(haz.shape), like[0], haz)
+    with pytest.raises(ValueError, match="likelihood"):
+        segment_step(None, -like[0], haz)
+
+
+def test_a_hazard_ceiling_lets_a_long_segment_hold():
+    free = duration_hazards([[40, 42], [40, 41]], 0.05)
+    capped = duration_hazards([[40, 42], [40, 41]], 0.05, ceiling=0.05)
+    assert free.max() > 0.9 and capped.max() == pytest.approx(0.05)
+    np.testing.assert_array_equal(np.minimum(free, 0.05), capped)
+    # the evidence says "b" for 120 steps, three times the demonstrated length
+    like = np.vstack([np.tile([0.9, 0.1], (30, 1)), np.tile([0.1, 0.9], (120, 1))])
+    truth = template(["a"] * 30 + ["b"] * 120, ["a", "b"])
+    forced = segment_responsibilities(like, free)
+    held = segment_responsibilities(like, capped)
+    assert forced[60:, 1].min() < 0.5 < 0.95 < held[40:, 1].min()  # forced out past ~45 steps; held
+    assert recognition_error(held, truth) < recognition_error(forced, truth)
+    with pytest.raises(ValueError, match="ceiling"):
+        duration_hazards([[4]], ceiling=0.0)
+
+
+def test_held_lags_and_evidence_lags():
+    from hpsl.psl import evidence_lags
+
+    truth = template(["a"] * 5 + ["b"] * 6, ["a", "b"])
+    lam = np.array([[1, 0]] * 5 + [[0, 1], [1, 0], [1, 0], [0, 1], [0, 1], [0, 1]], dtype=float)
+    assert switch_lags(lam, truth) == [0] and switch_lags(lam, truth, hold=3) == [3]
+    assert switch_lags(lam, truth, hold=4) == [3]  # to the end of the segment
+    like = np.array([[0.9, 0.1]] * 5 + [[0.2, 0.8], [0.9, 0.1], [0.9, 0.1], [0.1, 0.9], [0.1, 0.9], [0.1, 0.9]])
+    # log-ratio since the switch: +1.39, -0.81, -3.0, -0.8, +1.39, +3.58
+    assert evidence_lags(like, truth) == [0] and evidence_lags(like, truth, hold=2) == [4]
+    for bad in (0, True, 1.5):
+        with pytest.raises(ValueError, match="hold"):
+            switch_lags(lam, truth, hold=bad)
+        with pytest.raises(ValueError, match="hold"):
+            evidence_lags(like, truth, hold=bad)
