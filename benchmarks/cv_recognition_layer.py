@@ -24,7 +24,11 @@ Every replay is one behavior from start to end, so the cross-validation favours
 holding over switching (it cannot choose ``stay``; it may favour durations for the same
 reason): the tour is the check on switching.
 
-    python benchmarks/cv_recognition_layer.py [--held 4]
+Before the table it prints the evidence on the tour: per leg, the mean per-context
+match and the share of ticks at which no context matches at all (``--tour-only``: only
+that, without the cross-validation).
+
+    python benchmarks/cv_recognition_layer.py [--held 4] [--tour-only]
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ class Matches:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--held", type=int, default=4, help="held-out demonstrations per behavior (default 4)")
+    ap.add_argument("--tour-only", action="store_true", help="only the evidence on the tour, no cross-validation")
     args = ap.parse_args(argv)
 
     from hpsl.experiments import apartment_stack
@@ -117,6 +122,31 @@ def main(argv: list[str] | None = None) -> None:
             settle.append(wrong[-1] + 1 if wrong else 0)
         return recognition_error(np.vstack(lams), np.vstack(truths)), settle, lam, contexts
 
+    def tour_evidence(replay) -> None:
+        d, ms = replay
+        labels = list(d.step_labels)
+        names = next(m.contexts for m in ms if m is not None)
+        print("\n| tour leg | ticks | mean match (" + ", ".join(names) + ") | ticks with no match at all |")
+        print("|---|---|---|---|")
+        t = 0
+        while t < len(labels):
+            u = t
+            while u < len(labels) and labels[u] == labels[t]:
+                u += 1
+            m = np.array([np.zeros(len(names)) if x is None else np.asarray(x.match) for x in ms[t:u]])
+            first = m[:60]
+            print(f"| {labels[t]} ({t / 20:.0f}-{u / 20:.0f} s) | {u - t} | "
+                  + ", ".join(f"{v:.3f}" for v in m.mean(axis=0))
+                  + f" | {np.mean(m.max(axis=1) == 0):.0%} (first 3 s: {np.mean(first.max(axis=1) == 0):.0%}) |")
+            t = u
+        print()
+
+    if args.tour_only:
+        every = [d for ds in by.values() for d in ds]
+        (tour_replay,) = record(control_stack(every), [tour])
+        tour_evidence(tour_replay)
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return
     folds = []
     for fold in range(2):
         train = [d for ds in by.values() for i, d in enumerate(ds) if i % 2 != fold]
@@ -134,7 +164,8 @@ def main(argv: list[str] | None = None) -> None:
     replays = record(stack, held)
     job = replays[:len(behaviors)]
     (tour_replay,) = record(stack, [tour])
-    print(f"held-out replays and the tour: {time.perf_counter() - t0:.1f} s\n")
+    print(f"held-out replays and the tour: {time.perf_counter() - t0:.1f} s")
+    tour_evidence(tour_replay)
     print(f"| filter | σ² | cv (training demos) | hpsl job's {len(job)} held-out (settle, ticks) | "
           f"{len(replays)} held-out (settled within 1 s) | tour | tour lags (ticks) |")
     print("|---|---|---|---|---|---|---|")
