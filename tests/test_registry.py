@@ -9,7 +9,8 @@ import pytest
 
 from hpsl import registry
 from hpsl.errors import HpslError
-from hpsl.layers import BayesianContextLayer, ClampedContextLayer, ObservationLayer, PSLContextLayer, SwitchingContextLayer
+from hpsl.layers import (BayesianContextLayer, ClampedContextLayer, ObservationLayer, PSLContextLayer, RecognitionLayer,
+                         SwitchingContextLayer)
 from hpsl.modules import (ForwardModule, GMRInverse, NearestNeighbourInverse, PSLInverse, ReactiveFallback,
                           TrustArbiter)
 from hpsl.layers.alternating import AlternatingObservationLayer
@@ -19,8 +20,9 @@ from hpsl.registry import DuplicateRegistration, Registry, UnknownName, load_plu
 
 def test_shipped_names_resolve_to_the_shipped_classes():
     assert registry.layers.names() == ("alternating-observation", "bayesian-context", "clamped-context",
-                                       "observation", "psl-context", "switching-context")
+                                       "observation", "psl-context", "recognition", "switching-context")
     assert registry.layers.get("switching-context") is SwitchingContextLayer
+    assert registry.layers.get("recognition") is RecognitionLayer
     assert registry.layers.get("clamped-context") is ClampedContextLayer
     assert registry.layers.get("observation") is ObservationLayer
     assert registry.layers.get("bayesian-context") is BayesianContextLayer
