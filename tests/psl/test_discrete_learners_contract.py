@@ -84,6 +84,9 @@ def test_evaluate_is_predict_at_every_step_and_learns_nothing(name):
     assert not trace.covered[len(seq) - 3]  # after "Z"
     assert trace.covered.sum() > len(trace) // 2
     assert len(learner) == size and np.all(trace.library_size == size)
+    # the last step uncovered too (an unseen event just before the end)
+    tail = learner.evaluate(seq[:5] + ["Z", "A"])
+    assert not tail.covered[-1] and tail.errors[-1] and tail.predictions[-1] is None
     # evaluating again gives the same (nothing was learned)
     assert learner.evaluate(seq).predictions == trace.predictions
 

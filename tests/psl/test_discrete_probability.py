@@ -65,3 +65,13 @@ def test_explain_gives_the_longest_matching_hypothesis_with_that_head(lib):
     assert lib.explain(["Z"], "A") is None and lib.explain([], "A") is None
     with pytest.raises(TypeError, match="position 0 of the history"):
         lib.explain([["x"]], "A")
+
+
+def test_a_loaded_library_gives_the_same_probabilities(lib, tmp_path):
+    # a loaded body counts its steps from 0 again (its hypotheses' bases are negative):
+    # N_k must still be the steps since the body's first hypothesis
+    lib.save(tmp_path / "lib.npz")
+    loaded = DiscretePSL.load(tmp_path / "lib.npz")
+    for history, event in ((["C"], "C"), (["B", "C"], "C"), (["B", "C"], "A"), (["C", "C"], "A"), (["A"], "B")):
+        assert loaded.probability(history, event, alphabet=4) == pytest.approx(
+            lib.probability(history, event, alphabet=4))

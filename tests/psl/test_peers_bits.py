@@ -90,3 +90,17 @@ def test_real_ppmd_on_a_cycle_is_far_below_the_order0_entropy():
     bits, order = ppmd_bits_per_symbol(seq)
     assert order in PPMD_ORDERS
     assert 0 < bits < 0.25 * entropy_bits(seq)  # the cycle is predictable; order 0 says 2 bits
+
+
+def test_entropy_at_the_one_and_two_byte_boundary():
+    assert entropy_bits(list(range(256)) * 2) == pytest.approx(8.0)            # one byte each
+    assert entropy_bits(list(range(257)) * 2) == pytest.approx(math.log2(257))  # two bytes each
+
+
+def test_without_pyppmd_the_error_says_what_to_install(monkeypatch):
+    from hpsl.errors import DependencyNotInstalled
+
+    monkeypatch.setitem(sys.modules, "pyppmd", None)  # import pyppmd now raises ImportError
+    with pytest.raises(DependencyNotInstalled,
+                       match=r"'pyppmd' is needed for PPMd's bits per symbol .*pip install 'hpsl\[peers\]'"):
+        ppmd_bits_per_symbol(list("abab"))

@@ -301,3 +301,37 @@ def test_leave_one_out_scores_each_candidate_on_the_held_out_demonstrations(dura
             fold = SwitchingRecognizer(durations=durations, **settings).fit(train)
             manual += recognition_error(fold.responsibilities(stream), truth) / 2
         assert score == pytest.approx(manual), settings
+
+
+def test_fuzzy_likelihoods_square_a_partial_miss(fuzzy):
+    events = column([0, 1.25])  # "up" predicts 1 (cone 0.5 wide): membership 0.5
+    _, per = fuzzy.predict_with_contexts(events[:1])
+    m = per["up"].membership(events[1])
+    assert 0 < m < 1
+    assert fuzzy_likelihoods(fuzzy, events)[1, 0] == pytest.approx(math.exp(-(1 - m) ** 2 / 10.0))
+    with pytest.raises(ValueError, match=r"^stream must be a 2-D array \(T, D\)"):
+        fuzzy_likelihoods(fuzzy, np.zeros((2, 2, 2)))
+    with pytest.raises(ValueError, match=r"^stream must be a 2-D array \(T, D\)"):
+        bayesian_responsibilities(fuzzy, np.zeros((2, 2, 2)))
+
+
+def test_recognizer_repr_names_its_filter():
+    assert repr(SwitchingRecognizer(durations=False)).startswith("SwitchingRecognizer(stay, {")
+    assert repr(SwitchingRecognizer()).startswith("SwitchingRecognizer(durations, {")
+
+
+@pytest.mark.parametrize("behaviors", [2, 3])
+def test_the_exact_smoother_is_forward_backward_with_short_segments(behaviors):
+    # short segments (a switch within a few events is likely), so the duration-0 and
+    # duration-1 states of the backward pass differ and two behaviors are a case apart
+    from test_segments import expanded_forward, forward_backward
+    from hpsl.psl.recognition import _segment_smoothed_exact
+
+    rng = np.random.default_rng(1)
+    like = rng.uniform(0.2, 1.0, (14, behaviors))
+    haz = duration_hazards([[2, 4], [3, 5], [2, 3]][:behaviors], spread=0.4, horizon=6)
+    prior = np.full(behaviors, 1.0 / behaviors)
+    alphas, trans = expanded_forward(like, haz, prior)
+    for lag in (2, 5):
+        np.testing.assert_allclose(_segment_smoothed_exact(like, haz, prior, lag),
+                                   forward_backward(like, trans, alphas, haz.shape[1], lag), atol=1e-10)
