@@ -75,3 +75,10 @@ def test_a_loaded_library_gives_the_same_probabilities(lib, tmp_path):
     for history, event in ((["C"], "C"), (["B", "C"], "C"), (["B", "C"], "A"), (["C", "C"], "A"), (["A"], "B")):
         assert loaded.probability(history, event, alphabet=4) == pytest.approx(
             lib.probability(history, event, alphabet=4))
+
+
+def test_a_hypothesis_prints_as_body_head_and_counts(lib):
+    assert [str(h) for h in lib.hypotheses[3:5]] == ["('C') => 'A' [2/4]", "('B', 'C') => 'C' [2/2]"]
+    assert lib.hypotheses[3].confidence == 0.5
+    from hpsl.psl.discrete import _START
+    assert repr(_START) == "<start of history>"
