@@ -129,3 +129,11 @@ def test_the_smallest_parameters_are_allowed():
             BackoffMarkov(order=bad)
         with pytest.raises(ValueError, match="max_length"):
             SLearning(max_length=bad)
+
+
+def test_slearning_predicts_the_extension_counted_most_not_the_first_created():
+    # worked out on this stream: after "...c c" the extension "c" has run more phrases than
+    # the earlier-created "b", so it is predicted at the last step (the earliest only wins a tie)
+    s = SLearning()
+    trace = s.learn(list("accccbcbaccb"))
+    assert trace.predictions == (None, None, None, "c", "c", None, "c", None, None, "b", "c")

@@ -335,3 +335,20 @@ def test_the_exact_smoother_is_forward_backward_with_short_segments(behaviors):
     for lag in (2, 5):
         np.testing.assert_allclose(_segment_smoothed_exact(like, haz, prior, lag),
                                    forward_backward(like, trans, alphas, haz.shape[1], lag), atol=1e-10)
+
+
+def test_switch_lags_count_a_missed_segment_whole_and_check_shapes():
+    from hpsl.psl import switch_lags, template
+
+    truth = template([0, 0, 1, 1, 0, 0, 1, 1], [0, 1])
+    guess = template([0, 0, 0, 0, 0, 0, 0, 1], [0, 1])
+    # switch to 1 at t=2 never followed within its segment (t=7 belongs to a later one): 2;
+    # switch to 0 at t=4 followed at once: 0; switch to 1 at t=6 followed at t=7: 1
+    assert switch_lags(guess, truth) == [2, 0, 1]
+    assert switch_lags([[0.2, 0.8]], [[0.0, 1.0]]) == []  # one step: no switch
+    with pytest.raises(ValueError, match=r"^lam \(8, 3\) and truth \(8, 2\) must both be \(T, B\), T >= 1$"):
+        switch_lags(np.ones((8, 3)), truth)
+    with pytest.raises(ValueError, match=r"must both be \(T, B\)"):
+        switch_lags(np.ones(8), np.ones(8))
+    with pytest.raises(ValueError, match=r"must both be \(T, B\)"):
+        switch_lags(np.ones((0, 2)), np.ones((0, 2)))

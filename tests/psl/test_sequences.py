@@ -89,7 +89,12 @@ def test_noisy_cycles_is_one_draw_per_cycle_from_the_seeded_generator(n, cycles,
 
 
 def test_noisy_cycles_refills_its_draws_without_changing_the_stream():
-    # a long stream with a large switch needs more draws than the first batch holds
+    # the draws are made in batches sized for the mean cycle length (plus 20 %); with a
+    # rare very long second cycle that never comes, seed 4 needs 117 cycles of the 106
+    # the first batch holds: the refill must continue the same stream of draws
+    cycles = ((0, 1), tuple([0] + list(range(2, 201))))
+    got = noisy_cycles(300, cycles, 0.01, 4)
+    assert got == literal_cycles(300, cycles, 0.01, 4) and got[:6] == [0, 1, 0, 1, 0, 1]
     assert noisy_cycles(5000, ((0, 1), (0, 2, 3, 4, 5, 6, 7, 8)), 0.95, 3) == \
         literal_cycles(5000, ((0, 1), (0, 2, 3, 4, 5, 6, 7, 8)), 0.95, 3)
 
@@ -113,3 +118,13 @@ def test_noisy_cycles_refuses_a_bad_length(n):
 
 def test_noisy_cycles_accepts_numpy_ints():
     assert noisy_cycles(np.int64(6), seed=1) == noisy_cycles(6, seed=1)
+
+
+def test_cycles_are_checked_with_messages_that_show_them():
+    with pytest.raises(ValueError, match="^cycles must be two sequences of at least two symbols each$"):
+        noisy_cycles(10, cycles=((0, 1), (0,)))
+    with pytest.raises(ValueError, match=r"^the two cycles must share their first symbol and differ in their "
+                                         r"second, got \(0, 1\) and \(0, 1\)$"):
+        noisy_cycles(10, cycles=((0, 1, 2), (0, 1, 3, 4)))
+    with pytest.raises(ValueError, match=r"got \(0, 1\) and \(1, 2\)$"):
+        noisy_cycles_optimum(cycles=((0, 1, 5), (1, 2, 6)))
