@@ -352,3 +352,12 @@ def test_switch_lags_count_a_missed_segment_whole_and_check_shapes():
         switch_lags(np.ones(8), np.ones(8))
     with pytest.raises(ValueError, match=r"must both be \(T, B\)"):
         switch_lags(np.ones((0, 2)), np.ones((0, 2)))
+
+
+def test_the_bayesian_update_starts_at_row_one(fuzzy):
+    events = column([0, 1, 2])
+    lam = bayesian_responsibilities(fuzzy, events)
+    _, per = fuzzy.predict_with_contexts(events[:1], lam[0])
+    m = np.array([per[c].membership(events[1]) for c in fuzzy.contexts])
+    np.testing.assert_allclose(lam[1], bayes_responsibility(lam[0], m, 5.0, 1e-3))
+    assert lam[1, 0] > lam[1, 1]

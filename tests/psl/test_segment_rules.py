@@ -127,3 +127,48 @@ def test_a_behavior_that_never_ends_gives_no_division_by_zero():
     fast = smoothed_responsibilities(like, 3, hazards=haz)
     assert np.all(np.isfinite(fast))
     np.testing.assert_allclose(fast, _segment_smoothed_exact(like, haz, prior, 3), atol=1e-5)
+
+
+def test_the_smoothers_use_the_prior_they_are_given():
+    labels = np.repeat([0, 1], 10)
+    like = stream_likelihoods(labels, 2, seed=2)
+    haz = np.full((2, 6), 1e-4)
+    prior = [0.9, 0.1]
+    for lag in (0, 2):
+        np.testing.assert_allclose(smoothed_responsibilities(like, lag, hazards=haz, prior=prior),
+                                   _segment_smoothed_exact(like, haz, np.array(prior), lag) if lag else
+                                   segment_responsibilities(like, haz, prior), atol=1e-5)
+        assert not np.allclose(smoothed_responsibilities(like, lag, hazards=haz, prior=prior),
+                               smoothed_responsibilities(like, lag, hazards=haz))
+    # the constant switching prior: row 0 with a lag of 2 is P(b at 0 | e_0..e_2) from the prior
+    stay = 0.9
+    alpha = switching_responsibilities(like, stay, prior)
+    trans = np.array([[stay, 1 - stay], [1 - stay, stay]])
+    beta = trans @ (like[1] * (trans @ like[2]))
+    want = alpha[0] * beta / (alpha[0] * beta).sum()
+    np.testing.assert_allclose(smoothed_responsibilities(like, 2, stay=stay, prior=prior)[0], want)
+
+
+def test_one_behavior_is_certain_under_either_smoother():
+    like = stream_likelihoods([0] * 8, 1)
+    np.testing.assert_allclose(smoothed_responsibilities(like, 3, stay=0.9), np.ones((8, 1)))
+    np.testing.assert_allclose(smoothed_responsibilities(like, 3, hazards=np.full((1, 5), 1e-4)), np.ones((8, 1)))
+
+
+def test_a_lag_too_long_for_the_durations_is_refused_with_the_way_out():
+    like = stream_likelihoods([0, 1] * 5, 2)
+    with pytest.raises(ValueError, match=r"^lag 3 is too long for these durations: a segment ends within 3 events "
+                                         r"with probability up to 0\.271 \(the smoother assumes at most one switch "
+                                         r"within the lag\); use a shorter lag or the constant switching prior "
+                                         r"\(stay=\)$"):
+        smoothed_responsibilities(like, 3, hazards=np.full((2, 6), 0.1))
+    with pytest.raises(ValueError, match=r"^give exactly one of stay \(constant switching prior\) or hazards"):
+        smoothed_responsibilities(like, 1, stay=0.9, hazards=np.full((2, 6), 0.1))
+
+
+def test_an_empty_grid_axis_is_refused():
+    training = {"x": [[0, 0], [0, 0, 0]], "y": [[1, 1], [1, 1, 1]]}
+    with pytest.raises(ValueError, match=r"^grid\['strength'\] is empty$"):
+        SwitchingRecognizer().fit(training, grid={"strength": []})
+    with pytest.raises(ValueError, match=r"^unknown settings in grid: \['speed'\]; choose from"):
+        SwitchingRecognizer().fit(training, grid={"speed": [1]})
