@@ -173,3 +173,11 @@ def test_probability_refuses_bad_parameters(tmp_path, kwargs, message):
         lib.probability(["Y"], "a", **kwargs)
     assert lib.probability(["Y"], "a", base=1.0) == pytest.approx((3 + 1) / 5)
     assert lib.probability(["Y"], "a", alphabet=1) == pytest.approx((3 + 1) / 5)
+
+
+def test_an_empty_library_saves_and_loads(tmp_path):
+    ArbitratedPSL(eager=3, max_length=5, prune=4, patience=3).save(tmp_path / "empty.npz")
+    loaded = ArbitratedPSL.load(tmp_path / "empty.npz")
+    assert len(loaded) == 0 and loaded.pruned == 0 and loaded.predict(["a"]) is None
+    assert (loaded.eager, loaded.max_length) == (3, 5)
+    assert repr(loaded) == "ArbitratedPSL(eager=3, max_length=5, prune=4, patience=3, bodies=0)"

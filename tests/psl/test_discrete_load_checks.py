@@ -154,3 +154,27 @@ def test_incomplete_metadata_is_a_format_error(tmp_path, base):
     save_arrays(path, "DiscretePSL", 1, meta, {k: v for k, v in arrays.items() if k != "hits"})
     with pytest.raises(FileFormatError, match="incomplete DiscretePSL file"):
         DiscretePSL.load(path)
+
+
+def test_an_orphan_message_says_why_it_cannot_come_from_learning(tmp_path, base):
+    _, meta, arrays = base
+    orphan = dict(body_lengths=[2], body_events=[0, 1], heads=[2], hits=[1], matches=[1])
+    with pytest.raises(FileFormatError, match=r"hypothesis 0 has no shorter hypothesis ending its body, "
+                                              r"which PSL learning always creates first$"):
+        DiscretePSL.load(write(tmp_path, {**meta, "n_hypotheses": 1}, orphan))
+
+
+def test_a_memory_file_stands_in_for_a_path():
+    from hpsl.psl._io import MemoryFile
+
+    empty = MemoryFile()
+    assert empty.getvalue() == b"" and str(empty) == "in-memory file"
+    named = MemoryFile(b"abc", name="embedded library")
+    assert named.getvalue() == b"abc" and str(named) == "embedded library"
+    d = DiscretePSL()
+    d.learn(list("ABAB"))
+    buf = MemoryFile(name="embedded library")
+    d.save(buf)
+    assert DiscretePSL.load(MemoryFile(buf.getvalue())).predict(["A"]) == "B"
+    with pytest.raises(FileFormatError, match="^in-memory file is truncated, corrupt or not an hpsl file"):
+        DiscretePSL.load(MemoryFile(b"not a zip file"))
