@@ -181,3 +181,37 @@ def test_an_empty_library_saves_and_loads(tmp_path):
     assert len(loaded) == 0 and loaded.pruned == 0 and loaded.predict(["a"]) is None
     assert (loaded.eager, loaded.max_length) == (3, 5)
     assert repr(loaded) == "ArbitratedPSL(eager=3, max_length=5, prune=4, patience=3, bodies=0)"
+
+
+# --------------------------------------------------------------------------- learning
+
+@pytest.mark.parametrize("eager", [0, 1])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_with_bodies_of_one_event_it_is_first_order_markov(eager, seed):
+    from hpsl.psl.markov import MarkovPredictor
+    from test_discrete_learners_contract import stream
+
+    seq = stream(200, seed)
+    a, m = ArbitratedPSL(eager=eager, max_length=1), MarkovPredictor()
+    ta, tm = a.learn(seq), m.learn(seq)
+    assert ta.predictions == tm.predictions  # most frequent successor, ties to the first to reach it
+    assert ta.errors.tolist() == tm.errors.tolist() and ta.covered.tolist() == tm.covered.tolist()
+    assert len(a) == len(set(seq[:-1])) and a.longest() == 1
+
+
+def test_growth_on_failure_probation_and_the_two_sightings_rule():
+    # eager = 1: only one-event bodies are stored at once. Worked out step by step:
+    # t3 (after C C) predicts C, truth A: C's count of A becomes 1, nothing had seen A: no growth.
+    # t7 (after C C) fails again: body (C) had seen A exactly once -> it grows (C C) => A, on
+    # probation (record -1). t11: (C C) has seen its head once only: it does not contend; it
+    # fails and had seen A once -> grows (B C C) => A. t15: (C C) has seen A twice, contends, is
+    # right: record 0, but its first contention is only judged (C is still predicted); (B C C)
+    # had seen A once and grows (A B C C) => A. From then on (C C) rules.
+    a = ArbitratedPSL(eager=1)
+    trace = a.learn(list("ABCC" * 4 + "A"))
+    assert trace.predictions == (None, None, None, "C", "B", "C", "C", "C", "B", "C", "C", "C", "B", "C", "C",
+                                 "C")
+    assert trace.library_size.tolist() == [1, 2, 3, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 6]
+    assert a.longest() == 4
+    assert a.predict(list("BCC")) == "A" and a.predict(list("ABC")) == "C"
+    assert a.evaluate(list("ABCC" * 2)).errors.sum() == 0
