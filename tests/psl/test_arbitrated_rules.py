@@ -215,3 +215,12 @@ def test_growth_on_failure_probation_and_the_two_sightings_rule():
     assert a.longest() == 4
     assert a.predict(list("BCC")) == "A" and a.predict(list("ABC")) == "C"
     assert a.evaluate(list("ABCC" * 2)).errors.sum() == 0
+
+
+def test_probability_goes_on_past_a_skipped_body(tmp_path):
+    lib = library(tmp_path, {("Y",): ({"a": 3, "b": 1}, 0), ("X", "Y"): ({"b": 2}, -1),
+                             ("W", "X", "Y"): ({"c": 1}, 0)})
+    # (Y): (1 + 1/4) / 5 = 1/4; (X, Y) skipped; (W, X, Y): (0 + 1/4) / (1 + 1) = 1/8
+    assert lib.probability(["W", "X", "Y"], "b", alphabet=4) == pytest.approx(0.125)
+    with pytest.raises(TypeError, match="position 0 of the history"):
+        lib.probability([["W"]], "b")
