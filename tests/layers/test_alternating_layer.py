@@ -187,3 +187,23 @@ def test_the_alternating_layer_is_discrete_only():
         layer.new_state(0)
     state = AlternatingObservationLayer(ObservationParams(learner="discrete", eps=CELL)).new_state(0)
     assert isinstance(state.backend, AlternatingBackend)
+
+
+def test_the_marker_threshold_the_history_need_and_the_demonstration_named_in_errors():
+    backend = trained()
+    # -5.5 cells in every dimension is below -5 cells: the marker; -4.9 cells is not
+    assert backend._symbols(np.full((1, 3), -5.5 * CELL)) == [("start",)]
+    assert backend._symbols(np.full((1, 3), -4.9 * CELL)) == [("u", -5, -5), ("y", -5)]
+    fresh = AlternatingBackend(ObservationParams(learner="discrete", eps=CELL))
+    assert fresh.needed_history() == 2 and type(backend.needed_history()) is int
+    with pytest.raises(ValueError, match=r"demonstration #1 \('b'\) needs \.events"):
+        fresh.train([DEMOS[0], SimpleNamespace(label="b", events=np.zeros((0, 3)), layout=None)])
+    with pytest.raises(ValueError, match=r"demonstration #0 \('a'\) needs \.events"):
+        AlternatingBackend(ObservationParams(learner="discrete", eps=CELL)).train(
+            [SimpleNamespace(label="a", events=np.zeros(3), layout=None)])
+
+
+def test_the_layer_state_keeps_its_seed():
+    state = AlternatingObservationLayer(ObservationParams(learner="discrete", eps=CELL)).new_state(7)
+    assert state.seed == 7
+    assert state.rng.random() == np.random.default_rng(7).random()
