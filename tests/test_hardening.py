@@ -311,8 +311,8 @@ def _contexts(names):
     (lambda m: m["nodes"]["context"].__setitem__("trained", False), None, "marked untrained but"),
     (lambda m: m["nodes"]["arbiter"].__setitem__("trained", False), None, r"\['arbiter'\] are untrained"),
     (lambda m: m["nodes"]["inverse"]["meta"].__setitem__("n_action", True), None, "n_action must be a whole"),
-    (lambda m: m["stack"]["modules"][1]["params"].__setitem__("cruise_speed", "fast"), None,
-     r"modules\[1\] \('reactive-fallback'\) params"),
+    (lambda m: m["stack"]["modules"][2]["params"].__setitem__("cruise_speed", "fast"), None,
+     r"modules\[2\] \('reactive-fallback'\) params"),
 ])
 def test_stack_load_refuses_learned_state_that_would_fail_later(robot_stack, edit_header, edit_arrays, message):
     with pytest.raises(FileFormatError, match=message):

@@ -12,7 +12,7 @@ from hpsl.errors import HpslError
 from hpsl.layers import (BayesianContextLayer, ClampedContextLayer, ObservationLayer, PSLContextLayer, RecognitionLayer,
                          SwitchingContextLayer)
 from hpsl.modules import (ForwardModule, GMRInverse, NearestNeighbourInverse, PSLInverse, ReactiveFallback,
-                          TrustArbiter)
+                          TrustArbiter, ViewSeeker)
 from hpsl.layers.alternating import AlternatingObservationLayer
 from hpsl.modules.hold import HoldLast
 from hpsl.registry import DuplicateRegistration, Registry, UnknownName, load_plugins
@@ -28,9 +28,10 @@ def test_shipped_names_resolve_to_the_shipped_classes():
     assert registry.layers.get("bayesian-context") is BayesianContextLayer
     assert registry.layers.get("psl-context") is PSLContextLayer
     assert registry.modules.names() == ("forward", "gmr-inverse", "hold-last", "nearest-neighbour-inverse",
-                                        "psl-inverse", "reactive-fallback", "trust-arbiter")
+                                        "psl-inverse", "reactive-fallback", "trust-arbiter", "view-seeker")
     assert [registry.modules.get(n) for n in registry.modules.names()] == [
-        ForwardModule, GMRInverse, HoldLast, NearestNeighbourInverse, PSLInverse, ReactiveFallback, TrustArbiter]
+        ForwardModule, GMRInverse, HoldLast, NearestNeighbourInverse, PSLInverse, ReactiveFallback, TrustArbiter,
+        ViewSeeker]
     assert registry.layers.get("alternating-observation") is AlternatingObservationLayer
     layer = registry.layers.create("psl-context", period=10)
     assert isinstance(layer, PSLContextLayer) and layer.period == 10

@@ -39,7 +39,8 @@ def two_layer():
 
 def test_composes_in_one_line_and_wires_the_hierarchy():
     stack = two_layer()
-    assert stack.wiring.order == ("robot", "observation", "context", "inverse", "fallback", "arbiter", "forward")
+    assert stack.wiring.order == ("robot", "observation", "context", "inverse", "seek", "fallback", "arbiter",
+                                  "forward")
     obs = stack["observation"]
     assert [(i.topic.name, i.delayed) for i in obs.inputs] == [("robot/event", False), ("context/responsibility", True)]
     assert [(i.topic.name, i.delayed) for i in stack["context"].inputs] == [("observation/match", False)]
@@ -274,7 +275,7 @@ def test_from_spec_builds_through_the_registry(demos):
                              "modules": "default", "seed": 4})
     assert [type(n).__name__ for n in stack.layers] == ["ObservationLayer", "BayesianContextLayer", "PSLContextLayer"]
     assert stack["psl-context"].period == 10 and stack["psl-context"].params.bias == 0.2
-    assert [n.name for n in stack.modules] == ["inverse", "fallback", "arbiter", "forward"]
+    assert [n.name for n in stack.modules] == ["inverse", "seek", "fallback", "arbiter", "forward"]
     assert stack.train(demos).run(FakeWorld(room(), seed=5), 20).commands.shape == (20, 2)
     explicit = Stack.from_spec({"layers": ["observation"],
                                 "modules": [{"type": "psl-inverse", "params": {"limits": [0.5, 1.0]}},

@@ -14,8 +14,12 @@ them, all from :func:`hpsl.experiments.apartment_stack`:
 
 The starts are drawn uniformly in the free space of the living room and the corridor
 east of the junction, outside the demonstrated start areas (2, 4, 5, 6), the TV (1)
-and the passage in front of it (8), with a uniform heading; every method drives from
-the same starts with the same seeds.
+and the passage in front of it (8), and at least ``LEAVE_DISTANCE`` (1 m) from the TV
+area, with a uniform heading; every method drives from the same starts with the same
+seeds. The 1 m: an arrival counts only once the robot has been 1 m from its start
+(:class:`hpsl.experiments.trials.Goal`), so from a start nearer than that a robot that
+drives straight in and stops is judged a failure (two of the ten starts of seed 0 were
+0.4 and 0.8 m from the TV area before this rule; every method failed there).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import numpy as np
 from hpsl.experiments import report
 from hpsl.experiments._common import phase, rerun_representative, train_and_save
 from hpsl.experiments.report import RunFolder, markdown_table
-from hpsl.experiments.trials import Goal, Trial, demonstrate, draw_starts, run_trials
+from hpsl.experiments.trials import LEAVE_DISTANCE, Goal, Trial, demonstrate, draw_starts, run_trials
 
 SUMMARY = "Paper VI: ToTV from 10 unseen starts x 10 runs; PSL vs kNN cloning vs GMR vs the fallback alone"
 NAME = "target-reaching"
@@ -104,7 +108,8 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     echo(f"{NAME}{' (quick)' if quick else ''}: {len(methods)} methods x {n_starts} starts x {runs} runs, "
          f"{'DART' if sim == 'dart' else 'fake world'}, seed {seed}")
     starts = draw_starts(description, start_areas(), n_starts, _seed(seed, 1, zlib.crc32(b"unseen")),
-                         radius=robot.radius, height=robot.height, exclude=EXCLUDE)
+                         radius=robot.radius, height=robot.height, exclude=EXCLUDE,
+                         keep_away=[(goal.region, LEAVE_DISTANCE)])
     with phase(folder, "demonstrations", echo):
         demos = demonstrate({"ToTV": apartment_behaviors()["ToTV"]}, n_demos, seed=seed, sim=sim,
                             world=world, workers=workers, engine=engine, progress=echo)
@@ -132,6 +137,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     folder.write_config({"quick": quick, "seed": seed, "sim": sim, "demonstrations": n_demos,
                          "starts": starts, "runs_per_start": runs, "ticks": ticks, "goal": goal.to_json(),
                          "methods": list(methods), "exclude": list(EXCLUDE),
+                         "keep_away": [[goal.region, LEAVE_DISTANCE]],
                          "start_areas": [a.to_json() for a in start_areas()], "stacks": stacks,
                          "trial_seeds": [t.seed for t in trials if t.case == methods[0]],
                          "preset": "controller", "timing": "change"})
@@ -147,7 +153,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
                                f"{n_demos} ToTV demonstrations, {'DART' if sim == 'dart' else 'fake world'}, "
                                f"seed {seed}",
                                "starts: uniform in the free living room and corridor, outside areas "
-                               + ", ".join(EXCLUDE) + ", uniform heading",
+                               + ", ".join(EXCLUDE) + f" and {LEAVE_DISTANCE:g} m or more from the TV area, uniform heading",
                                "coverage: share of ticks the observation layer (the same PSL in every stack) had a prediction with trust > 0"])
     with phase(folder, "figures and recordings", echo):
         if report.plots_available(echo):

@@ -337,9 +337,17 @@ def _areas(description: Any, region: Any) -> list[Any]:
     return areas
 
 
+def _region_distance(region: Any, x: float, y: float) -> float:
+    """Distance (m) from ``(x, y)`` to the rectangle of ``region`` (0 inside)."""
+    dx = max(region.min[0] - x, 0.0, x - region.max[0])
+    dy = max(region.min[1] - y, 0.0, y - region.max[1])
+    return math.hypot(dx, dy)
+
+
 def draw_starts(description: Any, region: Any, n: int, seed: int, *, heading: float | None = None,
                 jitter: float = 0.3, radius: float = 0.3, height: float = 1.0, clearance: float = 0.1,
-                exclude: Sequence[str] = ()) -> list[tuple[float, float, float]]:
+                exclude: Sequence[str] = (), keep_away: Sequence[tuple[str, float]] = ()
+                ) -> list[tuple[float, float, float]]:
     """``n`` start poses drawn uniformly in the free part of ``region``.
 
     ``region`` is a region name of the world, a :class:`~hpsl.worlds.description.Region`,
@@ -347,7 +355,8 @@ def draw_starts(description: Any, region: Any, n: int, seed: int, *, heading: fl
     free when a disc of ``radius + clearance`` (the robot's radius, default the
     Kompai-like 0.3 m, and 0.1 m to spare: a robot placed touching a wall turns into it
     and stays stuck) there overlaps no wall or furniture up to ``height``, and it lies
-    in none of the regions ``exclude``. The heading is uniform in (-pi, pi], or ``heading`` with Gaussian
+    in none of the regions ``exclude`` and at least ``distance`` (m) from each
+    ``(region, distance)`` of ``keep_away``. The heading is uniform in (-pi, pi], or ``heading`` with Gaussian
     ``jitter`` (rad) when given. Same seed, same poses.
     """
     from hpsl.worlds.geometry import BoxSet, disc_overlaps
@@ -358,6 +367,7 @@ def draw_starts(description: Any, region: Any, n: int, seed: int, *, heading: fl
         raise ValueError(f"radius must be > 0 and clearance >= 0, got {radius!r}, {clearance!r}")
     areas = _areas(description, region)
     avoid = [description.region(e) for e in exclude]
+    away = [(description.region(name), float(dist)) for name, dist in keep_away]
     sizes = np.array([(a.max[0] - a.min[0]) * (a.max[1] - a.min[1]) for a in areas])
     boxes = BoxSet.of(description.boxes)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
@@ -373,6 +383,8 @@ def draw_starts(description: Any, region: Any, n: int, seed: int, *, heading: fl
         if disc_overlaps(boxes, (x, y), radius + clearance, 0.0, height):
             continue
         if any(a.contains(x, y) for a in avoid):
+            continue
+        if any(_region_distance(r, x, y) < dist for r, dist in away):
             continue
         poses.append((_float(x), _float(y), _float(math.atan2(math.sin(yaw), math.cos(yaw)))))
     return poses

@@ -65,7 +65,7 @@ def test_the_wiring_graph_flows_left_to_right():
     nodes, labels, edges, xy = wiring_graph(apartment_stack().to_dot())
     column = dict(zip(nodes, xy[:, 0] / 200))
     assert column == {"robot": 0, "observation": 1, "fallback": 1, "context": 2, "recognition": 2, "inverse": 2,
-                      "forward": 2, "arbiter": 3}
+                      "forward": 2, "seek": 3, "arbiter": 4}
     assert labels == nodes and ("context", "observation") in edges and ("arbiter", "robot") in edges
 
 

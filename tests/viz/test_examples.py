@@ -27,7 +27,7 @@ def run_example(name: str, cwd: Path) -> str:
 
 def test_two_layer(tmp_path):
     text = run_example("two_layer.py", tmp_path)
-    assert "dispatch order: robot -> observation -> context -> inverse -> fallback -> arbiter -> forward" in text
+    assert "dispatch order: robot -> observation -> context -> inverse -> seek -> fallback -> arbiter -> forward" in text
     assert "0 bumps" in text and "'wander' dominant on 100% of ticks" in text
     rec = read_recording(tmp_path / "run.rrd")
     assert len(rec.points("world/robot")) == 400
