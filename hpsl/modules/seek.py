@@ -15,6 +15,14 @@ robot on the spot that way, re-judging every tick, until the familiar view is wi
 beam of straight ahead; then it stays quiet for ``cooldown`` ticks so that the
 fallback drives on and PSL can pick the behavior up. It never drives forward itself.
 
+It seeks only the views of the behavior the robot is doing: it reads the context
+layer's responsibilities (``context_topic``) and acts only while one context holds at
+least ``decided`` of them, turning towards that context's views alone. While the
+behavior is undecided it does not guess (in the apartment, with all four behaviors as
+contexts, a robot started in area 10 was turned towards Serve's views along the table and
+drove Serve's lap instead of the way to the kitchen). ``context_topic=None`` seeks
+every view whatever the contexts (a stack without a context layer).
+
 Its commands carry a small positive trust while it turns (the arbiter takes it before
 the fallback, after the learned inverse) and trust 0 otherwise; it publishes on
 ``<name>/command`` (default name ``"seek"``).
@@ -29,7 +37,7 @@ import numpy as np
 
 from hpsl.bus import Input, Topic
 from hpsl.layers.base import Inputs, LayerState, Outputs, RunInfo
-from hpsl.layers.messages import Command, RobotEvent
+from hpsl.layers.messages import Command, Responsibility, RobotEvent
 from hpsl.modules.base import CommandModule
 
 __all__ = ["SeekParams", "SeekState", "ViewSeeker"]
@@ -72,6 +80,8 @@ class SeekParams:
         Each seek that ends without the inverse model finding an answer multiplies the
         next cooldown by this (reset when it answers), so that a robot in a corner whose
         familiar view is a wall does not turn to it forever.
+    decided
+        The share of the responsibilities one context needs before the seeker acts for it.
     laser_prefix
         Event dimensions whose layout name starts with it are the laser ranges.
     """
@@ -87,6 +97,7 @@ class SeekParams:
     keep: float = 0.95
     min_speed: float = 0.05
     backoff: float = 2.0
+    decided: float = 0.5
     laser_prefix: str = "laser"
 
     def __attrs_post_init__(self) -> None:
@@ -96,7 +107,7 @@ class SeekParams:
                 raise ValueError(f"{name} must be a whole number >= 0, got {value!r}")
         if self.min_overlap < 1:
             raise ValueError(f"min_overlap must be >= 1, got {self.min_overlap!r}")
-        for name in ("familiar", "keep"):
+        for name in ("familiar", "keep", "decided"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name} must be in (0, 1], got {value!r}")
@@ -114,6 +125,8 @@ class SeekState(LayerState):
     def __init__(self, seed: int | None = None):
         super().__init__(seed)
         self.views = np.zeros((0, 0))   # (N, beams) laser scans scaled by 1 / eps
+        self.labels = np.zeros(0, dtype=np.int64)  # the context (index into contexts) of each view
+        self.contexts: tuple[str, ...] = ()
         self.beams: np.ndarray | None = None
         self.n_action = 2
         self.inv_eps: np.ndarray | None = None
@@ -129,19 +142,26 @@ class SeekState(LayerState):
     def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         if not self.views.size:
             return {}, {}
-        return {}, {"views": self.views}
+        return {"contexts": list(self.contexts)}, {"views": self.views, "labels": self.labels}
 
     def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         if "views" in arrays:
             views = np.asarray(arrays["views"], dtype=float)
+            labels = np.asarray(arrays.get("labels", ()))
+            contexts = meta.get("contexts")
             if views.ndim != 2 or not len(views) or not np.all(np.isfinite(views)):
                 raise ValueError(f"views must be a non-empty finite 2-D array, got shape {views.shape}")
-            self.views = views
+            if not isinstance(contexts, list) or not all(isinstance(c, str) for c in contexts) or not contexts:
+                raise ValueError(f"contexts must be a non-empty list of names, got {contexts!r}")
+            if labels.shape != (len(views),) or labels.dtype.kind not in "iu" or \
+                    (labels.size and not 0 <= labels.min() <= labels.max() < len(contexts)):
+                raise ValueError(f"labels must be {len(views)} context indices below {len(contexts)}")
+            self.views, self.labels, self.contexts = views, labels.astype(np.int64), tuple(contexts)
         super().restore(meta, arrays)
 
     def _snapshot(self) -> dict[str, Any]:
         return {"idle": self.idle, "direction": self.direction, "turned": self.turned, "quiet": self.quiet,
-                "failed": self.failed,
+                "failed": self.failed, "contexts": self.contexts,
                 "views": len(self.views)}
 
 
@@ -178,17 +198,20 @@ class ViewSeeker(CommandModule):
 
     default_name = "seek"
     params_type = SeekParams
-    spec_fields = ("event_topic", "inverse_topic")
+    spec_fields = ("event_topic", "inverse_topic", "context_topic")
 
     def __init__(self, params: SeekParams | None = None, *, name: str | None = None, period: int = 1,
-                 event_topic: str = "robot/event", inverse_topic: str = "inverse/command"):
+                 event_topic: str = "robot/event", inverse_topic: str = "inverse/command",
+                 context_topic: str | None = "context/responsibility"):
         super().__init__(params, name=name, period=period)
         self.event_topic = event_topic
         self.inverse_topic = inverse_topic
+        self.context_topic = context_topic
 
     @property
     def inputs(self) -> tuple[Input, ...]:
-        return (Input(Topic(self.event_topic, RobotEvent)), Input(Topic(self.inverse_topic, Command)))
+        own = (Input(Topic(self.event_topic, RobotEvent)), Input(Topic(self.inverse_topic, Command)))
+        return own if self.context_topic is None else own + (Input(Topic(self.context_topic, Responsibility)),)
 
     def new_state(self, seed: int | None = None) -> SeekState:
         return SeekState(seed)
@@ -200,8 +223,11 @@ class ViewSeeker(CommandModule):
             raise ValueError(f"{self.name!r}: train needs at least one demonstration")
         layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
         beams, eps = _laser_dims(self.name, layout, self.params.laser_prefix)
-        views = []
+        views, labels, contexts = [], [], []
         for i, demo in enumerate(demonstrations):
+            label = str(getattr(demo, "label", "default"))
+            if label not in contexts:
+                contexts.append(label)
             events = np.asarray(demo.events, dtype=float)
             if events.ndim != 2 or events.shape[1] <= beams.max() or not np.isfinite(events).all():
                 raise ValueError(f"demonstration #{i} needs finite (T, {layout.dim}) events, got shape {events.shape}")
@@ -213,10 +239,11 @@ class ViewSeeker(CommandModule):
             for scan in scans[driving]:
                 if last is None or np.clip(1.0 - np.abs(scan - last), 0.0, 1.0).mean() < self.params.keep:
                     views.append(scan)
+                    labels.append(contexts.index(label))
                     last = scan
         if not views:
             raise ValueError(f"{self.name!r}: no demonstration drives forward faster than min_speed={self.params.min_speed}")
-        state.views = np.array(views)
+        state.views, state.labels, state.contexts = np.array(views), np.array(labels, dtype=np.int64), tuple(contexts)
         state.trained = True
 
     def start(self, state: SeekState, info: RunInfo) -> None:
@@ -245,8 +272,12 @@ class ViewSeeker(CommandModule):
             return self.command(tick, quiet, 0.0)
         if not state.direction and state.idle < p.patience:
             return self.command(tick, quiet, 0.0)
+        views = self._views_of_the_behavior(state, inputs)
+        if views is None:  # undecided which behavior this is: do not guess
+            state.direction, state.turned = 0.0, 0
+            return self.command(tick, quiet, 0.0)
         scan = np.asarray(msg.event, dtype=float)[state.beams] * state.inv_eps
-        shifts, best = best_rotation(state.views, scan, p.max_shift, p.min_overlap)
+        shifts, best = best_rotation(views, scan, p.max_shift, p.min_overlap)
         if state.direction:  # judge only the side being turned to (and straight ahead)
             best = np.where(np.sign(shifts) == -state.direction, -np.inf, best)
         j = int(np.argmax(best))
@@ -265,3 +296,17 @@ class ViewSeeker(CommandModule):
         command = quiet.copy()
         command[1] = state.direction * p.turn_speed
         return self.command(tick, command, SEEK_TRUST)
+
+    def _views_of_the_behavior(self, state: SeekState, inputs: Inputs) -> np.ndarray | None:
+        """The views of the context holding at least ``decided`` of the responsibilities
+        (every view without a context topic); ``None`` when no context does or it has none."""
+        if self.context_topic is None:
+            return state.views
+        resp = inputs[self.context_topic]
+        if resp is None or not len(resp.lam):
+            return None
+        top = int(np.argmax(resp.lam))
+        if resp.lam[top] < self.params.decided or resp.contexts[top] not in state.contexts:
+            return None
+        views = state.views[state.labels == state.contexts.index(resp.contexts[top])]
+        return views if len(views) else None

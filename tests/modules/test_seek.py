@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hpsl.demos import Demonstration
-from hpsl.layers import Command, RobotEvent, RunInfo
+from hpsl.layers import Command, Responsibility, RobotEvent, RunInfo
 from hpsl.modules import SeekParams, ViewSeeker
 from hpsl.modules.seek import best_rotation
 from hpsl.robots.kompai import KompaiLike
@@ -21,11 +21,11 @@ RNG = np.random.default_rng(3)
 VIEW = RNG.uniform(0.5, 6.0, N)
 
 
-def demo(scans, speed=0.4):
+def demo(scans, speed=0.4, label="A"):
     """The teacher driving at ``speed`` past ``scans`` (the last one repeated: each view needs a next command)."""
     scans = np.vstack([scans, scans[-1:]])
     events = np.hstack([np.tile([speed, 0.0], (len(scans), 1)), scans])
-    return Demonstration(label="A", events=events, layout=ROBOT.layout, rate=20.0)
+    return Demonstration(label=label, events=events, layout=ROBOT.layout, rate=20.0)
 
 
 def rotated(scan, k):
@@ -45,9 +45,10 @@ def trained(params=None, scans=(VIEW,)):
     return seek, state
 
 
-def feed(scan, trust=0.0, tick=0):
+def feed(scan, trust=0.0, tick=0, lam=(1.0, 0.0, 0.0)):
     return {"robot/event": RobotEvent(tick=tick, source="robot", event=np.concatenate([[0.3, 0.0], scan]), time=0.0),
-            "inverse/command": Command(tick=tick, source="inverse", command=[0.0, 0.0], trust=trust)}
+            "inverse/command": Command(tick=tick, source="inverse", command=[0.0, 0.0], trust=trust),
+            "context/responsibility": Responsibility(tick=tick, source="context", contexts=("A", "B", "C"), lam=lam)}
 
 
 def test_best_rotation_finds_the_turn_that_restores_the_view():
@@ -84,6 +85,25 @@ def test_it_keeps_quiet_while_the_inverse_model_has_an_answer_or_nothing_is_fami
     strange = RNG.uniform(0.5, 6.0, N)
     seek, state = trained(SeekParams(patience=1))
     assert seek.step(state, 0, feed(strange))["seek/command"].trust == 0.0
+
+
+def test_it_seeks_only_the_views_of_the_decided_behavior():
+    other = RNG.uniform(0.5, 6.0, N)
+    seek = ViewSeeker(SeekParams(patience=1, cooldown=0))
+    state = seek.new_state()
+    seek.train(state, [demo(VIEW[None], label="A"), demo(other[None], label="B")])
+    seek.start(state, INFO)
+    scan = rotated(VIEW, 5)
+    assert seek.step(state, 0, feed(scan, lam=(0.45, 0.1, 0.45)))["seek/command"].trust == 0.0  # undecided
+    assert seek.step(state, 1, feed(scan, lam=(0.0, 1.0, 0.0)))["seek/command"].trust == 0.0   # B's views: none fits
+    assert seek.step(state, 2, feed(scan, lam=(0.0, 0.0, 1.0)))["seek/command"].trust == 0.0   # C: no views at all
+    assert seek.step(state, 3, feed(scan, lam=(0.9, 0.1, 0.0)))["seek/command"].command[1] < 0  # A's: turn right
+    free = ViewSeeker(SeekParams(patience=1), context_topic=None)
+    assert [i.topic.name for i in free.inputs] == ["robot/event", "inverse/command"]
+    st = free.new_state()
+    free.train(st, [demo(VIEW[None], label="A"), demo(other[None], label="B")])
+    free.start(st, INFO)
+    assert free.step(st, 0, feed(scan, lam=(0.4, 0.3, 0.3)))["seek/command"].command[1] < 0  # every view, always
 
 
 def test_a_seek_gives_up_after_max_turn_ticks():
