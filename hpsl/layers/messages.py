@@ -75,6 +75,9 @@ class EventPrediction(Message):
         Index of the top-weighted hypothesis, or ``None``.
     library_size
         Number of hypotheses in the learner.
+    prior
+        The responsibilities from the layer above that the prediction was made under
+        (its ``λ`` of the tick before), or ``None`` without a layer above.
     """
 
     event: np.ndarray | None = attrs.field(converter=optional_frozen_array)
@@ -83,6 +86,7 @@ class EventPrediction(Message):
     error: float | None = None
     hypothesis: int | None = None
     library_size: int = 0
+    prior: "Responsibility | None" = None
 
 
 @attrs.frozen(kw_only=True, eq=False)

@@ -514,6 +514,6 @@ class ObservationLayer(LayerBase):
         return {
             self.prediction_topic.name: EventPrediction(
                 tick=tick, source=self.name, event=predicted, trust=trust, observed=event,
-                error=error, hypothesis=hypothesis, library_size=len(state.backend)),
+                error=error, hypothesis=hypothesis, library_size=len(state.backend), prior=prior),
             self.up_topic.name: ContextMatch(tick=tick, source=self.name, contexts=contexts, match=match),
         }

@@ -15,13 +15,15 @@ robot on the spot that way, re-judging every tick, until the familiar view is wi
 beam of straight ahead; then it stays quiet for ``cooldown`` ticks so that the
 fallback drives on and PSL can pick the behavior up. It never drives forward itself.
 
-It seeks only the views of the behavior the robot is doing: it reads the context
-layer's responsibilities (``context_topic``) and acts only while one context holds at
-least ``decided`` of them, turning towards that context's views alone. While the
+It seeks only the views of the behavior the robot is doing: it reads the
+responsibilities the observation layer's prediction was made under (the ``prior`` of
+the prediction on ``prediction_topic``, the context layer's ``λ`` of the tick before)
+and acts only while one context holds at least ``decided`` of them, turning towards
+that context's views alone. While the
 behavior is undecided it does not guess (in the apartment, with all four behaviors as
 contexts, a robot started in area 10 was turned towards Serve's views along the table and
-drove Serve's lap instead of the way to the kitchen). ``context_topic=None`` seeks
-every view whatever the contexts (a stack without a context layer).
+drove Serve's lap instead of the way to the kitchen). Without a layer above the
+observation layer (no ``prior``), or with ``prediction_topic=None``, it seeks every view.
 
 Its commands carry a small positive trust while it turns (the arbiter takes it before
 the fallback, after the learned inverse) and trust 0 otherwise; it publishes on
@@ -37,7 +39,7 @@ import numpy as np
 
 from hpsl.bus import Input, Topic
 from hpsl.layers.base import Inputs, LayerState, Outputs, RunInfo
-from hpsl.layers.messages import Command, Responsibility, RobotEvent
+from hpsl.layers.messages import Command, EventPrediction, RobotEvent
 from hpsl.modules.base import CommandModule
 
 __all__ = ["SeekParams", "SeekState", "ViewSeeker"]
@@ -198,20 +200,20 @@ class ViewSeeker(CommandModule):
 
     default_name = "seek"
     params_type = SeekParams
-    spec_fields = ("event_topic", "inverse_topic", "context_topic")
+    spec_fields = ("event_topic", "inverse_topic", "prediction_topic")
 
     def __init__(self, params: SeekParams | None = None, *, name: str | None = None, period: int = 1,
                  event_topic: str = "robot/event", inverse_topic: str = "inverse/command",
-                 context_topic: str | None = "context/responsibility"):
+                 prediction_topic: str | None = "observation/prediction"):
         super().__init__(params, name=name, period=period)
         self.event_topic = event_topic
         self.inverse_topic = inverse_topic
-        self.context_topic = context_topic
+        self.prediction_topic = prediction_topic
 
     @property
     def inputs(self) -> tuple[Input, ...]:
         own = (Input(Topic(self.event_topic, RobotEvent)), Input(Topic(self.inverse_topic, Command)))
-        return own if self.context_topic is None else own + (Input(Topic(self.context_topic, Responsibility)),)
+        return own if self.prediction_topic is None else own + (Input(Topic(self.prediction_topic, EventPrediction)),)
 
     def new_state(self, seed: int | None = None) -> SeekState:
         return SeekState(seed)
@@ -298,12 +300,14 @@ class ViewSeeker(CommandModule):
         return self.command(tick, command, SEEK_TRUST)
 
     def _views_of_the_behavior(self, state: SeekState, inputs: Inputs) -> np.ndarray | None:
-        """The views of the context holding at least ``decided`` of the responsibilities
-        (every view without a context topic); ``None`` when no context does or it has none."""
-        if self.context_topic is None:
+        """The views of the context holding at least ``decided`` of the responsibilities the
+        prediction was made under (every view without them); ``None`` when no context
+        does or it has no views."""
+        pred = inputs[self.prediction_topic] if self.prediction_topic is not None else None
+        resp = None if pred is None else pred.prior
+        if resp is None:
             return state.views
-        resp = inputs[self.context_topic]
-        if resp is None or not len(resp.lam):
+        if not len(resp.lam):
             return None
         top = int(np.argmax(resp.lam))
         if resp.lam[top] < self.params.decided or resp.contexts[top] not in state.contexts:

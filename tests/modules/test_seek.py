@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hpsl.demos import Demonstration
-from hpsl.layers import Command, Responsibility, RobotEvent, RunInfo
+from hpsl.layers import Command, EventPrediction, Responsibility, RobotEvent, RunInfo
 from hpsl.modules import SeekParams, ViewSeeker
 from hpsl.modules.seek import best_rotation
 from hpsl.robots.kompai import KompaiLike
@@ -48,7 +48,10 @@ def trained(params=None, scans=(VIEW,)):
 def feed(scan, trust=0.0, tick=0, lam=(1.0, 0.0, 0.0)):
     return {"robot/event": RobotEvent(tick=tick, source="robot", event=np.concatenate([[0.3, 0.0], scan]), time=0.0),
             "inverse/command": Command(tick=tick, source="inverse", command=[0.0, 0.0], trust=trust),
-            "context/responsibility": Responsibility(tick=tick, source="context", contexts=("A", "B", "C"), lam=lam)}
+            "observation/prediction": EventPrediction(
+                tick=tick, source="observation", event=None, trust=0.0, observed=np.zeros(D),
+                prior=None if lam is None else Responsibility(tick=tick, source="context", contexts=("A", "B", "C"),
+                                                              lam=lam))}
 
 
 def test_best_rotation_finds_the_turn_that_restores_the_view():
@@ -98,12 +101,13 @@ def test_it_seeks_only_the_views_of_the_decided_behavior():
     assert seek.step(state, 1, feed(scan, lam=(0.0, 1.0, 0.0)))["seek/command"].trust == 0.0   # B's views: none fits
     assert seek.step(state, 2, feed(scan, lam=(0.0, 0.0, 1.0)))["seek/command"].trust == 0.0   # C: no views at all
     assert seek.step(state, 3, feed(scan, lam=(0.9, 0.1, 0.0)))["seek/command"].command[1] < 0  # A's: turn right
-    free = ViewSeeker(SeekParams(patience=1), context_topic=None)
+    free = ViewSeeker(SeekParams(patience=1), prediction_topic=None)
     assert [i.topic.name for i in free.inputs] == ["robot/event", "inverse/command"]
     st = free.new_state()
     free.train(st, [demo(VIEW[None], label="A"), demo(other[None], label="B")])
     free.start(st, INFO)
     assert free.step(st, 0, feed(scan, lam=(0.4, 0.3, 0.3)))["seek/command"].command[1] < 0  # every view, always
+    assert seek.step(state, 4, feed(scan, lam=None))["seek/command"].command[1] < 0  # no layer above: every view
 
 
 def test_a_seek_gives_up_after_max_turn_ticks():
