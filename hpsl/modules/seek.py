@@ -132,6 +132,7 @@ class SeekState(LayerState):
         self.beams: np.ndarray | None = None
         self.n_action = 2
         self.inv_eps: np.ndarray | None = None
+        self.left = 1.0  # +1 when the beam angles grow with the index (a left turn shifts the scan up)
         self._clear_running()
 
     def _clear_running(self) -> None:
@@ -252,6 +253,16 @@ class ViewSeeker(CommandModule):
         beams, eps = _laser_dims(self.name, info.layout, self.params.laser_prefix)
         if state.views.size and state.views.shape[1] != len(beams):
             raise ValueError(f"{self.name!r}: trained on {state.views.shape[1]} laser beams, the run has {len(beams)}")
+        if info.layout.n_action != 2:
+            raise ValueError(f"{self.name!r} turns a differential drive (v, omega); the layout has "
+                             f"{info.layout.n_action} action dimensions")
+        # a turn to the left (omega > 0) brings in the beams of higher angle
+        state.left = 1.0
+        if info.laser_angles is not None:
+            steps = np.diff(np.asarray(info.laser_angles, dtype=float))
+            if not (np.all(steps > 0) or np.all(steps < 0)):
+                raise ValueError(f"{self.name!r} needs the beam angles in order (evenly spread)")
+            state.left = 1.0 if steps[0] > 0 else -1.0
         state.beams, state.n_action = beams, int(info.layout.n_action)
         state.inv_eps = 1.0 / eps
 
@@ -292,11 +303,11 @@ class ViewSeeker(CommandModule):
             state.quiet = int(round(p.cooldown * p.backoff ** state.failed))
             state.direction, state.turned = 0.0, 0
             return self.command(tick, quiet, 0.0)
-        # a scan turned by +k beams is what the robot sees after turning left (angles grow
-        # with the beam index), so turn towards the sign of k
+        # a scan turned by +k beams is what the robot sees after turning towards the beams
+        # of higher index: left when the angles grow with the index
         state.direction = float(np.sign(k))
         command = quiet.copy()
-        command[1] = state.direction * p.turn_speed
+        command[1] = state.direction * state.left * p.turn_speed
         return self.command(tick, command, SEEK_TRUST)
 
     def _views_of_the_behavior(self, state: SeekState, inputs: Inputs) -> np.ndarray | None:

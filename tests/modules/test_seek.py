@@ -110,6 +110,18 @@ def test_it_seeks_only_the_views_of_the_decided_behavior():
     assert seek.step(state, 4, feed(scan, lam=None))["seek/command"].command[1] < 0  # no layer above: every view
 
 
+def test_beam_order_decides_the_turn_and_a_non_differential_drive_is_refused():
+    import attrs
+
+    seek, state = trained(SeekParams(patience=1))
+    seek.start(state, attrs.evolve(INFO, laser_angles=INFO.laser_angles[::-1]))  # beams listed right to left
+    assert seek.step(state, 0, feed(rotated(VIEW, 5)))["seek/command"].command[1] > 0
+    with pytest.raises(ValueError, match="in order"):
+        seek.start(state, attrs.evolve(INFO, laser_angles=np.r_[INFO.laser_angles[1:], INFO.laser_angles[:1]]))
+    with pytest.raises(ValueError, match="differential drive"):
+        seek.start(state, attrs.evolve(INFO, layout=attrs.evolve(ROBOT.layout, n_action=3)))
+
+
 def test_a_seek_gives_up_after_max_turn_ticks():
     seek, state = trained(SeekParams(patience=1, max_turn_ticks=3, cooldown=2))
     scan = rotated(VIEW, 6)
