@@ -3,7 +3,10 @@
 The teacher demonstrates ToTV ten times (from areas 2, 4, 5 and 6). Four stacks learn
 them, all from :func:`hpsl.experiments.apartment_stack`:
 
-- ``PSL``: the stack as it is (PSL inverse, reactive fallback, trust arbiter);
+- ``PSL``: the stack as it is (PSL inverse, view seeker, reactive fallback, trust arbiter);
+- ``PSL, no seeker``: the same stack with the arbiter choosing between the PSL inverse
+  and the fallback only (:class:`hpsl.modules.ViewSeeker` left out), to show what
+  turning towards a familiar view adds;
 - ``kNN cloning``: :class:`hpsl.modules.NearestNeighbourInverse` in place of the PSL
   inverse (``stack.replace("inverse", ...)``), the same fallback behind it;
 - ``GMR``: :class:`hpsl.modules.GMRInverse` (Gaussian mixture regression, ``gmr``
@@ -36,11 +39,13 @@ from hpsl.experiments._common import phase, rerun_representative, train_and_save
 from hpsl.experiments.report import RunFolder, markdown_table
 from hpsl.experiments.trials import LEAVE_DISTANCE, Goal, Trial, demonstrate, draw_starts, run_trials
 
-SUMMARY = "Paper VI: ToTV from 10 unseen starts x 10 runs; PSL vs kNN cloning vs GMR vs the fallback alone"
+SUMMARY = "Paper VI: ToTV from 10 unseen starts x 10 runs; PSL (with and without the view seeker) vs kNN cloning vs GMR vs the fallback alone"
 NAME = "target-reaching"
 Printer = Callable[[str], None]
 
-METHODS = ("PSL", "kNN cloning", "GMR", "fallback alone")
+METHODS = ("PSL", "PSL, no seeker", "kNN cloning", "GMR", "fallback alone")
+FILE_NAMES = {"PSL": "psl", "PSL, no seeker": "psl-no-seeker", "kNN cloning": "knn", "GMR": "gmr",
+              "fallback alone": "fallback"}
 EXCLUDE = ("1", "2", "4", "5", "6", "8")
 PAPER = {"PSL": "79%"}
 
@@ -64,6 +69,8 @@ def _stack(method: str, seed: int) -> Any:
         return stack.replace("inverse", GMRInverse(GMRParams(seed=seed)))
     if method == "fallback alone":
         return stack.replace("arbiter", TrustArbiter(candidates=("fallback/command",)))
+    if method == "PSL, no seeker":
+        return stack.replace("arbiter", TrustArbiter(candidates=("inverse/command", "fallback/command")))
     return stack
 
 
@@ -78,7 +85,7 @@ def available_methods(echo: Printer) -> tuple[str, ...]:
 
 
 def _file_name(method: str) -> str:
-    return method.split()[0].lower()
+    return FILE_NAMES[method]
 
 
 def _seed(seed: int, *key: int) -> int:
