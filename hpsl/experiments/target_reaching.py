@@ -1,6 +1,6 @@
 """Paper VI: ToTV from 10 unseen starts x 10 runs, PSL against kNN cloning, GMR and the fallback alone.
 
-The teacher demonstrates ToTV ten times (from areas 2, 4, 5 and 6). Four stacks learn
+The teacher demonstrates ToTV ten times (from areas 2, 4, 5 and 6). Five stacks learn
 them, all from :func:`hpsl.experiments.apartment_stack`:
 
 - ``PSL``: the stack as it is (PSL inverse, view seeker, reactive fallback, trust arbiter);

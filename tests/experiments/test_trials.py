@@ -75,6 +75,18 @@ def test_draw_starts_are_free_inside_seeded_and_respect_exclude(flat):
         draw_starts(flat, "3", 0, seed=0)
 
 
+def test_draw_starts_keep_their_distance_from_a_region(flat):
+    from hpsl.experiments.trials import _region_distance
+
+    goal = flat.region("6")
+    near = [p for p in draw_starts(flat, flat.region("5"), 200, seed=2) if _region_distance(goal, p[0], p[1]) < 1.0]
+    assert near  # without the rule some starts lie within 1 m of area 6
+    kept = draw_starts(flat, flat.region("5"), 200, seed=2, keep_away=[("6", 1.0)])
+    assert min(_region_distance(goal, x, y) for x, y, _ in kept) >= 1.0
+    assert _region_distance(goal, *goal.center) == 0.0
+    assert _region_distance(goal, goal.max[0] + 3.0, goal.max[1] + 4.0) == pytest.approx(5.0)
+
+
 def test_trial_checks_its_input(totv_stack, flat):
     with pytest.raises(ValueError, match="sim must be"):
         Trial(str(totv_stack), flat.to_json(), "4", seed=0, ticks=10, sim="mujoco")
