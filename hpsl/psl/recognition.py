@@ -412,22 +412,30 @@ def switch_lags(lam, truth, hold: int = 1) -> list[int]:
     truth = np.asarray(truth, dtype=np.float64)
     if lam.shape != truth.shape or lam.ndim != 2 or lam.shape[0] == 0:
         raise ValueError(f"lam {lam.shape} and truth {truth.shape} must both be (T, B), T >= 1")
-    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
-        raise ValueError(f"hold must be an int >= 1 (steps), got {hold!r}")
+    _check_hold(hold)
     label = truth.argmax(axis=1)
     guess = lam.argmax(axis=1)
+    return [_first_held(guess[a:b] == label[a], hold) for a, b in _switch_segments(label)]
+
+
+def _check_hold(hold: object) -> None:
+    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
+        raise ValueError(f"hold must be an int >= 1 (steps), got {hold!r}")
+
+
+def _switch_segments(label: np.ndarray) -> list[tuple[int, int]]:
+    """``(start, end)`` of every segment of ``label`` after the first (each begins at a switch)."""
     starts = np.flatnonzero(np.diff(label)) + 1
-    ends = np.append(starts[1:], len(label))
-    lags = []
-    for a, b in zip(starts.tolist(), ends.tolist()):
-        right = guess[a:b] == label[a]
-        lag = b - a
-        for k in np.flatnonzero(right).tolist():
-            if right[k:k + hold].all():
-                lag = k
-                break
-        lags.append(int(lag))
-    return lags
+    return list(zip(starts.tolist(), np.append(starts[1:], len(label)).tolist()))
+
+
+def _first_held(flags: np.ndarray, hold: int) -> int:
+    """The first index from which ``flags`` stays true for ``hold`` steps (or to its end);
+    ``len(flags)`` if there is none."""
+    for k in np.flatnonzero(flags).tolist():
+        if flags[k:k + hold].all():
+            return int(k)
+    return len(flags)
 
 
 def evidence_lags(likelihoods, truth, hold: int = 1) -> list[int]:
@@ -444,24 +452,15 @@ def evidence_lags(likelihoods, truth, hold: int = 1) -> list[int]:
     truth = np.asarray(truth, dtype=np.float64)
     if like.shape != truth.shape:
         raise ValueError(f"likelihoods {like.shape} and truth {truth.shape} must both be (T, B)")
-    if isinstance(hold, bool) or not isinstance(hold, (int, np.integer)) or hold < 1:
-        raise ValueError(f"hold must be an int >= 1 (steps), got {hold!r}")
+    _check_hold(hold)
     with np.errstate(divide="ignore"):
         logl = np.log(like)
     label = truth.argmax(axis=1)
-    starts = np.flatnonzero(np.diff(label)) + 1
-    ends = np.append(starts[1:], len(label))
     lags = []
-    for a, b in zip(starts.tolist(), ends.tolist()):
+    for a, b in _switch_segments(label):
         diff = logl[a:b, label[a]] - logl[a:b, label[a - 1]]
         diff = np.where(np.isnan(diff), 0.0, diff)
-        ahead = np.cumsum(diff) > 0
-        lag = b - a
-        for k in np.flatnonzero(ahead).tolist():
-            if ahead[k:k + hold].all():
-                lag = k
-                break
-        lags.append(int(lag))
+        lags.append(_first_held(np.cumsum(diff) > 0, hold))
     return lags
 
 
