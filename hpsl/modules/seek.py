@@ -129,6 +129,7 @@ class SeekState(LayerState):
         self.views = np.zeros((0, 0))   # (N, beams) laser scans scaled by 1 / eps
         self.labels = np.zeros(0, dtype=np.int64)  # the context (index into contexts) of each view
         self.contexts: tuple[str, ...] = ()
+        self._by_context: dict[str, np.ndarray] | None = None  # views split by context, made when first asked
         self.beams: np.ndarray | None = None
         self.n_action = 2
         self.inv_eps: np.ndarray | None = None
@@ -141,6 +142,13 @@ class SeekState(LayerState):
         self.turned = 0        # ticks of the current seek
         self.quiet = 0         # cooldown ticks left
         self.failed = 0        # seeks in a row after which the inverse model still had no answer
+
+    def views_of(self, context: str) -> np.ndarray | None:
+        """The views of ``context`` (``None`` when it has none), split once per training."""
+        if self._by_context is None:
+            self._by_context = {c: self.views[self.labels == i] for i, c in enumerate(self.contexts)}
+        views = self._by_context.get(context)
+        return views if views is not None and len(views) else None
 
     def learned(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         if not self.views.size:
@@ -160,6 +168,7 @@ class SeekState(LayerState):
                     (labels.size and not 0 <= labels.min() <= labels.max() < len(contexts)):
                 raise ValueError(f"labels must be {len(views)} context indices below {len(contexts)}")
             self.views, self.labels, self.contexts = views, labels.astype(np.int64), tuple(contexts)
+            self._by_context = None
         super().restore(meta, arrays)
 
     def _snapshot(self) -> dict[str, Any]:
@@ -247,6 +256,7 @@ class ViewSeeker(CommandModule):
         if not views:
             raise ValueError(f"{self.name!r}: no demonstration drives forward faster than min_speed={self.params.min_speed}")
         state.views, state.labels, state.contexts = np.array(views), np.array(labels, dtype=np.int64), tuple(contexts)
+        state._by_context = None
         state.trained = True
 
     def start(self, state: SeekState, info: RunInfo) -> None:
@@ -321,7 +331,6 @@ class ViewSeeker(CommandModule):
         if not len(resp.lam):
             return None
         top = int(np.argmax(resp.lam))
-        if resp.lam[top] < self.params.decided or resp.contexts[top] not in state.contexts:
+        if resp.lam[top] < self.params.decided:
             return None
-        views = state.views[state.labels == state.contexts.index(resp.contexts[top])]
-        return views if len(views) else None
+        return state.views_of(resp.contexts[top])
