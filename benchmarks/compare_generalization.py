@@ -34,6 +34,8 @@ VARIANTS = {
     "headraw": {"head_floor": 0.0},
     "headraw-a0.85": {"head_floor": 0.0, "alpha_hat": 0.85},
     "headraw-a0.8": {"head_floor": 0.0, "alpha_hat": 0.8},
+    "condensed": {"condense": 0.8},
+    "condensed-0.75": {"condense": 0.75},
 }
 
 

@@ -19,6 +19,7 @@ matches 1 when it predicted the observed cell, else 0).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from typing import Any, Sequence
 
@@ -113,6 +114,13 @@ class ObservationParams:
         otherwise see the same stopped event before its first move as before its
         final stop (Serve starts in the kitchen, where ToKitchen and Serve stop).
         On in the controller preset.
+    condense, condense_tolerance
+        ``None`` (default): keep the library as learned. A number in (0, 1]: after
+        training, replace the fuzzy library by :meth:`hpsl.psl.FuzzyPSL.condensed` with
+        ``fit=condense``, the action dimensions (the layout's first ``n_action``) as
+        ``strict`` and ``tolerance=condense_tolerance`` cone widths: the hypotheses that
+        the others do not already predict (docs/fuzzy.md, "Condensed libraries").
+        Fuzzy learner with ``strategy="contexts"`` only.
     """
 
     learner: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(_LEARNERS))
@@ -129,6 +137,14 @@ class ObservationParams:
     timing: str = attrs.field(default="fixed", validator=_one_of("timing", TIMINGS))
     start_marker: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))
     change_history: bool = attrs.field(default=True, validator=attrs.validators.instance_of(bool))
+    condense: float | None = attrs.field(default=None, validator=attrs.validators.optional(
+        _share_in("condense", 0.0, 1.0, low_open=True)))
+    condense_tolerance: float = attrs.field(default=2.0, validator=_share_in("condense_tolerance", 0.0, math.inf))
+
+    def __attrs_post_init__(self) -> None:
+        if self.condense is not None and (self.learner != "fuzzy" or self.strategy != "contexts"):
+            raise ValueError(f"condense={self.condense!r} needs learner='fuzzy' and strategy='contexts' "
+                             f"(got learner={self.learner!r}, strategy={self.strategy!r})")
 
     @eps.validator
     def _check_eps(self, _a: Any, value: Any) -> None:
@@ -202,6 +218,12 @@ class _FuzzyBackend:
                                 saturation=p.saturation, selection=p.selection, strategy=p.strategy)
         for i, demo in enumerate(demonstrations):
             self.psl.learn(_events_of(demo, i), context=demo.label)
+        if p.condense is not None:
+            layouts = [d.layout for d in demonstrations if getattr(d, "layout", None) is not None]
+            actions = list(range(int(layouts[0].n_action))) if layouts else []
+            # the stops (every action 0) stay: few, and what ends a behavior at its goal
+            stops = np.all(self.psl._head.view()[:, actions] == 0.0, axis=1) if actions else None
+            self.psl = self.psl.condensed(p.condense, strict=actions, tolerance=p.condense_tolerance, keep=stops)
         # The cone widths per dimension, for the prediction error (dim is fixed by the first learn).
         self.eps = np.broadcast_to(np.asarray(eps, dtype=float), (self.psl.dim,)).copy()
 

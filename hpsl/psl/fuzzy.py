@@ -1210,6 +1210,149 @@ class FuzzyPSL:
         return LearningTrace(predictions=predictions, trust=trust,
                              created=len(self) - n_before, context=context)
 
+    # ------------------------------------------------------------------ condensing
+    def condensed(self, fit: float = 0.8, *, strict: Sequence[int] = (), tolerance: float = 2.0,
+                  keep: Any = None, max_passes: int = 50) -> "FuzzyPSL":
+        """A smaller library that predicts what this one learned: condensed nearest
+        neighbours (Hart's rule) over the hypotheses.
+
+        The points to keep right are the condition sequences of this library's
+        hypotheses; at each, every context's choice (what ``strategy="contexts"``
+        predicts there under ``λ = 1`` for that context) is the label. A set of
+        hypotheses *covers* a point when, in every context that has a choice there in
+        this library, the set's choice has a head whose raw membership of the label's
+        head (this library's conjunction, no floor) is at least ``fit``, and that lies
+        within ``tolerance`` cone widths of it in each dimension listed in ``strict``
+        (e.g. the action dimensions: with the mean conjunction over many sensor
+        dimensions, a head can fit in the mean while its command is another one).
+
+        Starting from the hypotheses ``keep`` names (a boolean mask or indices into this
+        library; none by default), passes over the points in creation order keep, for
+        each point the kept hypotheses do not cover, the hypotheses this library
+        chooses there (with their ancestors, which their conditions need); they stop
+        when a pass keeps none more, so that every point is covered by the result. The
+        kept hypotheses keep their confidences; this library is not changed. Learning
+        on the result goes on as on any library. Only for ``strategy="contexts"`` (the
+        controller preset), whose per-context choice is what the coverage asks about.
+        """
+        if self.strategy != "contexts":
+            raise ValueError(f"condensed() needs strategy='contexts' (the per-context choice it checks), "
+                             f"this library has strategy={self.strategy!r}")
+        if isinstance(fit, (bool, np.bool_)) or not isinstance(fit, numbers.Real) or not 0.0 < fit <= 1.0:
+            raise ValueError(f"fit must be a number in (0, 1], got {fit!r}")
+        if isinstance(tolerance, (bool, np.bool_)) or not isinstance(tolerance, numbers.Real) \
+                or not tolerance >= 0.0:
+            raise ValueError(f"tolerance must be a number >= 0 (cone widths), got {tolerance!r}")
+        if isinstance(max_passes, (bool, np.bool_)) or not isinstance(max_passes, numbers.Integral) \
+                or max_passes < 1:
+            raise ValueError(f"max_passes must be a whole number >= 1, got {max_passes!r}")
+        n = len(self)
+        dims = np.asarray(list(strict), dtype=np.int64) if len(strict) else np.zeros(0, np.int64)
+        if dims.size and (self._dim is None or dims.min() < 0 or dims.max() >= self._dim):
+            raise ValueError(f"strict dimensions {dims.tolist()} are not all in range(dim={self._dim})")
+        seed = np.zeros(n, dtype=bool)
+        if keep is not None:
+            given = np.asarray(keep)
+            if given.dtype == bool:
+                if given.shape != (n,):
+                    raise ValueError(f"keep as a mask needs shape ({n},) (one per hypothesis), got {given.shape}")
+                seed = given.copy()
+            elif given.dtype.kind in "iu" and given.ndim == 1:
+                if given.size and (given.min() < 0 or given.max() >= n):
+                    raise ValueError(f"keep indices must be in range({n}), got {given.min()}..{given.max()}")
+                seed[given] = True
+            else:
+                raise TypeError(f"keep must be a boolean mask or 1-D whole-number indices, got {given.dtype} "
+                                f"of shape {given.shape}")
+        if n == 0:
+            return self._subset(seed)
+        parent = self._parent.view()
+        k = len(self._contexts)
+        chains, labels = [], []  # per point: the condition sequence (scaled, oldest first); (context, choice)
+        for h in range(n):
+            rows, j = [], h
+            while j >= 0:
+                rows.append(self._cond.data[j])
+                j = int(parent[j])
+            chains.append(np.array(rows) * self._inv_eps)
+            labels.append(self._choices(chains[-1]))
+        saved = self._num[:n, :k].copy()
+        keep = np.zeros(n, dtype=bool)
+
+        def take(h: int) -> int:
+            """Keep ``h`` and its ancestors (back to their confidences); how many were new."""
+            added = 0
+            while h >= 0 and not keep[h]:
+                keep[h] = True
+                self._num[h, :k] = saved[h]
+                added += 1
+                h = int(parent[h])
+            return added
+
+        try:
+            self._num[:n, :k] = 0.0  # a hypothesis with no confidence anywhere is never a context's choice
+            for h in np.flatnonzero(seed).tolist():
+                take(h)
+            for _ in range(max_passes):
+                added = 0
+                for h in range(n):
+                    if labels[h] and not self._covers(chains[h], labels[h], fit, dims, tolerance):
+                        for _, chosen in labels[h]:
+                            added += take(chosen)
+                if added == 0:
+                    break
+            else:
+                raise RuntimeError(f"condensed(): still keeping hypotheses after {max_passes} passes "
+                                   f"({int(keep.sum())} of {n}); raise max_passes")
+        finally:
+            self._num[:n, :k] = saved
+        return self._subset(keep)
+
+    def _choices(self, chain_s: np.ndarray) -> list[tuple[int, int]]:
+        """``(context, hypothesis)`` for every context that chooses a hypothesis after the
+        scaled history ``chain_s`` (``strategy="contexts"``), among those with confidence."""
+        ids, member = self._context_match_sets(self._match_sparse(chain_s, chain_s.shape[0] - 1))
+        return [(int(c), int(ids[member[:, c]][0])) for c in np.flatnonzero(member.any(axis=0))]
+
+    def _covers(self, chain_s: np.ndarray, labels: list[tuple[int, int]], fit: float, dims: np.ndarray,
+                tolerance: float) -> bool:
+        """Whether the hypotheses with confidence now choose, after ``chain_s``, heads that
+        fit each context's label (see :meth:`condensed`)."""
+        now = dict(self._choices(chain_s))
+        for c, label in labels:
+            if c not in now:
+                return False
+            d = np.abs(self._head_s.data[now[c]] - self._head_s.data[label])
+            if dims.size and float(d[dims].max()) > tolerance:
+                return False
+            if float(self._cone(d[None, :], axis=1, floor=0.0)[0]) < fit:
+                return False
+        return True
+
+    def _subset(self, keep: np.ndarray) -> "FuzzyPSL":
+        """A new library of the hypotheses where ``keep`` (ancestors included), in creation
+        order, with their confidences and this library's parameters and contexts."""
+        with warnings.catch_warnings():  # the parameters were checked (and warned about) already
+            warnings.simplefilter("ignore")
+            lib = FuzzyPSL(self._eps_given, dim=self._dim, **self._params())
+        for name in self._contexts:
+            lib.add_context(name)
+        keep = np.array(keep, dtype=bool)
+        parent = self._parent.view() if len(self) else np.zeros(0, np.int64)
+        for h in range(len(keep) - 1, -1, -1):  # a parent comes before its children
+            if keep[h] and parent[h] >= 0:
+                keep[parent[h]] = True
+        idx = np.flatnonzero(keep)
+        new_id = np.full(len(self), -1, dtype=np.int64)
+        for h in idx.tolist():
+            p = int(parent[h])
+            new_id[h] = lib._add_hypothesis(None if p < 0 else int(new_id[p]), self._cond.data[h], self._head.data[h])
+        k = len(self._contexts)
+        lib._num[:idx.size, :k] = self._num[idx, :k]
+        lib._den[:idx.size, :k] = self._den[idx, :k]
+        lib._compiled = self._compiled
+        return lib
+
     # ------------------------------------------------------------------ persistence
     def _params(self) -> dict[str, Any]:
         return {"alpha_hat": self.alpha_hat, "conjunction": self.conjunction,
