@@ -3,7 +3,9 @@
 The question (issue 10): the main job's library grows by about one hypothesis per
 training event. One cause: the match floor is also applied to *head* memberships, so
 with ``b = 0.65`` and ``α̂ = 0.9`` a head "fits" only at a raw membership of 0.965
-(``FuzzyPSL(head_floor=0)`` takes the raw membership instead). This script trains the
+(``FuzzyPSL(head_floor=0)`` takes the raw membership instead). Another way to a smaller
+library is to condense it after training (``condensed``: ``ObservationParams(condense=0.8)``,
+:meth:`hpsl.psl.FuzzyPSL.condensed`). This script trains the
 stack of each variant and measures, on the same DART demonstrations, starts and seeds:
 
 - **library size** of the main job's library (the four apartment behaviors, 10
@@ -15,8 +17,8 @@ stack of each variant and measures, on the same DART demonstrations, starts and 
   from the ``control-recognition`` experiment's drawn starts (seed 0), the first
   ``--case-runs`` of each case's 20.
 
-    nice python benchmarks/compare_generalization.py [--runs 2] [--case-runs 10]
-        [--variants current,headraw,headraw-a0.8]
+    nice python benchmarks/compare_generalization.py [--runs 2] [--case-runs 10] [--seed 0]
+        [--variants current,headraw,headraw-a0.8,condensed]
 """
 
 from __future__ import annotations
@@ -45,6 +47,8 @@ def main() -> None:
     ap.add_argument("--case-runs", type=int, default=10, help="runs of each of cases 8-10 (default 10, of 20)")
     ap.add_argument("--variants", default="current,headraw,headraw-a0.8",
                     help=f"comma-separated, of {tuple(VARIANTS)}")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="seed of the demonstrations, starts and trials (0: the experiments' own)")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default="hpsl-out/compare-generalization", help="folder for the trained stacks")
     args = ap.parse_args()
@@ -70,23 +74,23 @@ def main() -> None:
     robot = KompaiLike()
     behaviors = apartment_behaviors()
     # the experiments' demonstrations: target-reaching's ToTV set, control-recognition's four
-    totv = demonstrate({"ToTV": behaviors["ToTV"]}, 10, seed=0, sim="dart", world=world, workers=args.workers,
-                       progress=None)
-    four = demonstrate({b: behaviors[b] for b in cr.BEHAVIORS}, 10, seed=0, sim="dart", world=world,
+    totv = demonstrate({"ToTV": behaviors["ToTV"]}, 10, seed=args.seed, sim="dart", world=world,
+                       workers=args.workers, progress=None)
+    four = demonstrate({b: behaviors[b] for b in cr.BEHAVIORS}, 10, seed=args.seed, sim="dart", world=world,
                        workers=args.workers, progress=None)
     print(f"demonstrations: {len(totv)} ToTV, {len(four)} of four behaviors "
           f"({time.perf_counter() - t_start:.0f} s)", flush=True)
     # events learned by the main job's library: on-change events plus one start marker each
     n_events = sum(len(events_on_change(d, keep_last=True).events) + 1 for d in four)
 
-    tr_starts = draw_starts(description, start_areas(), 10, _seed(0, 1, zlib.crc32(b"unseen")),
+    tr_starts = draw_starts(description, start_areas(), 10, _seed(args.seed, 1, zlib.crc32(b"unseen")),
                             radius=robot.radius, height=robot.height, exclude=EXCLUDE)
     case_list = [c for c in cr.PAPER_CASES if c.name in ("8", "9", "10")]
     case_starts = {}
     for case in case_list:
         nominal = float(description.resolve_start(case.start)[2])
         case_starts[case.start] = draw_starts(description, case.start, 20,
-                                              cr._seed(0, 1, zlib.crc32(case.start.encode())),
+                                              cr._seed(args.seed, 1, zlib.crc32(case.start.encode())),
                                               heading=nominal, jitter=0.2, radius=robot.radius,
                                               height=robot.height)
     case_index = {c.name: i for i, c in enumerate(cr.cases())}
@@ -95,19 +99,19 @@ def main() -> None:
     sizes, trials = {}, []
     for v in variants:
         overrides = VARIANTS[v]
-        main_stack = apartment_stack(seed=0, **overrides).train(four)
+        main_stack = apartment_stack(seed=args.seed, **overrides).train(four)
         psl = main_stack.state("observation").backend.psl
         sizes[v] = (len(psl), [lv.ids.n for lv in psl._levels])
         main_path = out / f"{v}-all.npz"
         main_stack.save(main_path)
         totv_path = out / f"{v}-totv.npz"
-        apartment_stack(seed=0, **overrides).train(totv).save(totv_path)
-        trials += [Trial(str(totv_path), world, tr_starts[s], seed=_seed(0, 2, s, j), ticks=900, goal=Goal("1"),
-                         sim="dart", case=f"{v}|target")
+        apartment_stack(seed=args.seed, **overrides).train(totv).save(totv_path)
+        trials += [Trial(str(totv_path), world, tr_starts[s], seed=_seed(args.seed, 2, s, j), ticks=900,
+                         goal=Goal("1"), sim="dart", case=f"{v}|target")
                    for s in range(10) for j in range(args.runs)]
         for case in case_list:
             ci = case_index[case.name]
-            trials += [Trial(str(main_path), world, case_starts[case.start][j], seed=cr._seed(0, 2, ci, j),
+            trials += [Trial(str(main_path), world, case_starts[case.start][j], seed=cr._seed(args.seed, 2, ci, j),
                              ticks=ticks[case.goal], goal=cr.GOALS[case.goal], sim="dart",
                              case=f"{v}|{case.name}")
                        for j in range(args.case_runs)]

@@ -1,12 +1,16 @@
 """Paper VI: ToTV from 10 unseen starts x 10 runs, PSL against kNN cloning, GMR and the fallback alone.
 
-The teacher demonstrates ToTV ten times (from areas 2, 4, 5 and 6). Five stacks learn
+The teacher demonstrates ToTV ten times (from areas 2, 4, 5 and 6). Six stacks learn
 them, all from :func:`hpsl.experiments.apartment_stack`:
 
 - ``PSL``: the stack as it is (PSL inverse, view seeker, reactive fallback, trust arbiter);
 - ``PSL, no seeker``: the same stack with the arbiter choosing between the PSL inverse
   and the fallback only (:class:`hpsl.modules.ViewSeeker` left out), to show what
   turning towards a familiar view adds;
+- ``PSL, condensed``: the same stack with a condensed library
+  (``ObservationParams(condense=0.8)``, :meth:`hpsl.psl.FuzzyPSL.condensed`: the
+  hypotheses the others do not already predict; about a third of the library), to show
+  what the smaller library keeps and loses;
 - ``kNN cloning``: :class:`hpsl.modules.NearestNeighbourInverse` in place of the PSL
   inverse (``stack.replace("inverse", ...)``), the same fallback behind it;
 - ``GMR``: :class:`hpsl.modules.GMRInverse` (Gaussian mixture regression, ``gmr``
@@ -43,9 +47,9 @@ SUMMARY = "Paper VI: ToTV from 10 unseen starts x 10 runs; PSL (with and without
 NAME = "target-reaching"
 Printer = Callable[[str], None]
 
-METHODS = ("PSL", "PSL, no seeker", "kNN cloning", "GMR", "fallback alone")
-FILE_NAMES = {"PSL": "psl", "PSL, no seeker": "psl-no-seeker", "kNN cloning": "knn", "GMR": "gmr",
-              "fallback alone": "fallback"}
+METHODS = ("PSL", "PSL, no seeker", "PSL, condensed", "kNN cloning", "GMR", "fallback alone")
+FILE_NAMES = {"PSL": "psl", "PSL, no seeker": "psl-no-seeker", "PSL, condensed": "psl-condensed",
+              "kNN cloning": "knn", "GMR": "gmr", "fallback alone": "fallback"}
 EXCLUDE = ("1", "2", "4", "5", "6", "8")
 PAPER = {"PSL": "79%"}
 
@@ -62,6 +66,8 @@ def _stack(method: str, seed: int) -> Any:
     from hpsl.experiments import apartment_stack
     from hpsl.modules import GMRInverse, GMRParams, NearestNeighbourInverse, TrustArbiter
 
+    if method == "PSL, condensed":
+        return apartment_stack(seed=seed, condense=0.8)
     stack = apartment_stack(seed=seed)
     if method == "kNN cloning":
         return stack.replace("inverse", NearestNeighbourInverse())
@@ -138,6 +144,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
         ticks_to = [r["goal_tick"] for r in rs if r["goal_reached"]]
         rows.append({"method": method, "runs": len(rs), "reached": sum(r["goal_reached"] for r in rs),
                      "stopped": sum(r["stopped_at_goal"] for r in rs),
+                     "library": stacks[method]["library_size"],
                      "bumps": float(np.mean([r["bumps"] for r in rs])),
                      "coverage": float(np.mean([r["coverage"] for r in rs])),
                      "ticks_median": float(np.median(ticks_to)) if ticks_to else None})
@@ -150,10 +157,12 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
                          "preset": "controller", "timing": "change"})
     folder.write_trials(records)
     table = markdown_table(
-        ["method", "runs", "reached TV", "stopped at TV", "bumps/run", "coverage", "ticks to TV (median)", "paper"],
+        ["method", "runs", "reached TV", "stopped at TV", "bumps/run", "coverage", "ticks to TV (median)",
+         "library", "paper"],
         [[r["method"], r["runs"], f"{r['reached']} ({r['reached'] / r['runs']:.0%})", r["stopped"],
           f"{r['bumps']:.1f}", f"{r['coverage']:.0%}",
-          "-" if r["ticks_median"] is None else f"{r['ticks_median']:.0f}", PAPER.get(r["method"], "-")]
+          "-" if r["ticks_median"] is None else f"{r['ticks_median']:.0f}", r["library"],
+          PAPER.get(r["method"], "-")]
          for r in rows])
     folder.write_table("Paper VI: ToTV from unseen starts" + (" (quick check, not a result)" if quick else ""),
                        table, [f"{n_starts} starts x {runs} runs per method, {ticks} ticks (20 Hz), "
@@ -161,7 +170,9 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
                                f"seed {seed}",
                                "starts: uniform in the free living room and corridor, outside areas "
                                + ", ".join(EXCLUDE) + f" and {LEAVE_DISTANCE:g} m or more from the TV area, uniform heading",
-                               "coverage: share of ticks the observation layer (the same PSL in every stack) had a prediction with trust > 0"])
+                               "coverage: share of ticks the observation layer had a prediction with trust > 0",
+                               "library: hypotheses of the observation layer's library (the same for every "
+                               "method but the condensed one)"])
     with phase(folder, "figures and recordings", echo):
         if report.plots_available(echo):
             for method in methods:

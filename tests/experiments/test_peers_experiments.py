@@ -48,7 +48,7 @@ def test_a_missing_peer_package_is_one_line_not_a_failure(monkeypatch):
     assert information_bar([("a stream", [0, 1] * 50), ("another", [1, 2] * 50)], lines.append) is None
     assert lines == ["PPMd information bar skipped: pyppmd is not installed (pip install 'hpsl[peers]' adds it)"]
     said: list[str] = []
-    assert available_methods(said.append) == ("PSL", "PSL, no seeker", "kNN cloning", "fallback alone")
+    assert available_methods(said.append) == ("PSL", "PSL, no seeker", "PSL, condensed", "kNN cloning", "fallback alone")
     assert said == ["GMR left out: the gmr package is not installed (pip install 'hpsl[peers]' adds it)"]
 
 

@@ -42,7 +42,7 @@ def test_the_condensed_library_predicts_what_the_full_one_does_at_every_conditio
         for c in library.contexts:
             if full[c].event is None:
                 continue
-            assert now[c].event is not None, f"after hypothesis {h}'s condition ({c}) the condensed library predicts nothing"
+            assert now[c].event is not None, f"after hypothesis {h}'s condition ({c}): no prediction"
             assert _raw_fit(now[c].event, full[c].event) >= 0.8 - 1e-9, (h, c)
             assert np.all(np.abs(now[c].event[:2] - full[c].event[:2]) <= 2.0 * EPS[:2] + 1e-9), (h, c)
             checked += 1
