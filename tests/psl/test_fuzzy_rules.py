@@ -1,0 +1,86 @@
+"""Rules of :class:`hpsl.psl.FuzzyPSL` that the rest of the suite left unguarded.
+
+Written for the mutants of ``hpsl/psl/fuzzy.py`` that survived (docs/testing.md, mutation
+testing): each test fails when the rule it names is broken. The libraries are tiny and
+worked out by hand in the comments (``eps = 1``, so a membership is ``1 - distance``
+under ``min``).
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+from hpsl.psl import FuzzyPSL
+
+
+def build(eps, hyps, **kw):
+    """A library from (parent, condition, head) triples, every confidence 1 in 'default'."""
+    psl = FuzzyPSL(eps, **kw)
+    psl.add_context("default")
+    for parent, cond, head in hyps:
+        i = psl._add_hypothesis(parent, np.asarray(cond, float), np.asarray(head, float))
+        psl._num[i, 0] = psl._den[i, 0] = 1.0
+    return psl
+
+
+def shape(psl):
+    return [(tuple(h.body.ravel().tolist()), tuple(h.head.tolist()), h.parent) for h in psl.hypotheses]
+
+
+def conf(psl, i, context="default"):
+    return psl.hypotheses[i].confidence(context)
+
+
+# ------------------------------------------------------------------ learning
+def test_learning_names_the_demonstration_in_its_errors():
+    psl = FuzzyPSL(1.0)
+    with pytest.raises(ValueError, match=re.escape("demonstration is empty: it needs at least 2 event(s), got 1")):
+        psl.learn([[1.0]])
+    with pytest.raises(ValueError, match=re.escape("demonstration contains NaN or inf (first at row 1, column 0)")):
+        psl.learn([[1.0], [np.nan]])
+
+
+@pytest.mark.parametrize("strategy, grows", [("paper6", True), ("paper7", False)])
+def test_paper6_learning_weighs_the_prediction_by_alpha_times_confidence(strategy, grows):
+    # r0 = (0)=>10; after the head misses 9.92 by 0.08 once, C(r0) = (1 + 0.92) / 2 = 0.96.
+    # Then 0.2 matches r0 with α = 0.8 and the next event is 10 (head fits exactly):
+    # Paper VII predicts with weight C = 0.96 >= α̂ = 0.9: right, nothing to learn;
+    # Paper VI with α·C = 0.768 < α̂: wrong, h̄ = r0 grows by the older event 7.
+    psl = FuzzyPSL(1.0, 0.9, strategy=strategy)
+    psl.learn([[0.0], [10.0]])
+    psl.learn([[0.0], [9.92]])
+    assert len(psl) == 1 and conf(psl, 0) == pytest.approx(0.96)
+    trace = psl.learn([[7.0], [0.2], [10.0]])
+    expected = [((0.0,), (10.0,), None), ((7.0,), (0.2,), None)]
+    if grows:
+        expected.append(((7.0, 0.0), (10.0,), 0))
+    assert shape(psl) == expected and trace.created == len(expected) - 1
+
+
+@pytest.mark.parametrize("strategy", ["paper7", "paper6", "contexts"])
+def test_a_match_without_confidence_in_the_active_context_does_not_predict_there(strategy):
+    # (0)=>1 is learned in A; in B it matches but has no confidence there (0/0): B's
+    # prediction is nothing, so B learns its own root (0)=>5 - and no 0/0 is computed.
+    psl = FuzzyPSL(1.0, 0.9, strategy=strategy)
+    psl.learn([[0.0], [1.0]], context="A")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        trace = psl.learn([[0.0], [5.0]], context="B")
+    assert trace.predictions == [None] and trace.created == 1
+    assert shape(psl) == [((0.0,), (1.0,), None), ((0.0,), (5.0,), None)]
+    assert [conf(psl, i, "B") for i in range(2)] == [0.0, 1.0]
+    assert [conf(psl, i, "A") for i in range(2)] == [1.0, 0.0]
+
+
+# ------------------------------------------------------------------ match sets
+def test_paper6_keeps_one_hypothesis_per_head_for_every_head():
+    # after 0: (0)=>10 α 1, (0.1)=>10 α 0.9, (0)=>20 α 1, (0.2)=>20 α 0.8; per head the best
+    psl = build([1.0], [(None, [0.0], [10.0]), (None, [0.1], [10.0]), (None, [0.0], [20.0]),
+                        (None, [0.2], [20.0])], strategy="paper6")
+    pred = psl.predict([[0.0]])
+    assert pred.hypotheses.tolist() == [0, 2]
+    assert pred.weights.tolist() == [1.0, 1.0]
