@@ -99,9 +99,13 @@ def main() -> None:
     sizes, trials = {}, []
     for v in variants:
         overrides = VARIANTS[v]
+        t_train = time.process_time()
         main_stack = apartment_stack(seed=args.seed, **overrides).train(four)
+        t_train = time.process_time() - t_train
         psl = main_stack.state("observation").backend.psl
         sizes[v] = (len(psl), [lv.ids.n for lv in psl._levels])
+        stops = int(np.sum(np.all(np.array([h.head for h in psl.hypotheses])[:, :four[0].layout.n_action] == 0.0,
+                                  axis=1)))
         main_path = out / f"{v}-all.npz"
         main_stack.save(main_path)
         totv_path = out / f"{v}-totv.npz"
@@ -116,8 +120,8 @@ def main() -> None:
                              case=f"{v}|{case.name}")
                        for j in range(args.case_runs)]
         print(f"  {v:14s} {overrides}: main library {sizes[v][0]} hypotheses = "
-              f"{sizes[v][0] / n_events:.3f} per training event ({n_events} events), levels {sizes[v][1]}",
-              flush=True)
+              f"{sizes[v][0] / n_events:.3f} per training event ({n_events} events), levels {sizes[v][1]}, "
+              f"{stops} standing still (all actions 0), trained in {t_train:.1f} s CPU", flush=True)
     t0 = time.perf_counter()
     records = run_trials(trials, workers=args.workers, progress=print, every=max(1, len(trials) // 10))
     print(f"{len(trials)} DART trials in {time.perf_counter() - t0:.0f} s")

@@ -50,6 +50,7 @@ def sine_job(*, duration: float = 200.0, noise: float = 0.05, sigma2: float = 0.
 
     With ``rrd`` the accumulated-error and library-size curves go to a rerun recording.
     """
+    from hpsl.layers import dominant_context
     from hpsl.psl import DiscretePSL, FuzzyPSL, bayesian_responsibilities, recognition_error, template
     from hpsl.psl.markov import MarkovPredictor
     from hpsl.psl.sequences import quantized_sine
@@ -95,7 +96,8 @@ def sine_job(*, duration: float = 200.0, noise: float = 0.05, sigma2: float = 0.
     events = np.vstack([stream(s, 60) for s in segments])
     labels = [s for s in segments for _ in range(60)]
     lam = bayesian_responsibilities(psl, events, sigma2=sigma2)
-    dominant = np.array(psl.contexts)[lam.argmax(axis=1)]
+    # a tie (the uniform start) is undecided, not the first context (hpsl.layers.dominant_context)
+    dominant = np.array([dominant_context(psl.contexts, row) for row in lam])
     truth = template(labels, psl.contexts)
     err = recognition_error(lam, truth)
     echo(f"  library {len(psl)} hypotheses; contexts {', '.join(psl.contexts)}")

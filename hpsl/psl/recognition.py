@@ -398,15 +398,21 @@ def fuzzy_likelihoods(library, events, sigma2: float = 5.0) -> np.ndarray:
     return out
 
 
+#: Responsibilities whose top two lie within this are a tie: no behavior is named.
+TIE = 1e-6
+
+
 def switch_lags(lam, truth, hold: int = 1) -> list[int]:
     """Steps from each true switch until the argmax of ``lam`` names the new behavior.
 
     ``truth`` is the one-hot template (T, B). With ``hold=1`` (the default) the lag
     ends at the first step whose argmax is the new behavior; with ``hold=n`` at the
     first step from which it stays the new behavior for ``n`` steps (or to the end of
-    the segment), so a brief flicker towards it does not count. A switch never
-    followed before the next one (or the end) counts the whole segment. Returns one
-    lag per switch, in order.
+    the segment), so a brief flicker towards it does not count. A step whose top two
+    responsibilities lie within ``TIE`` (1e-6, as :func:`hpsl.layers.dominant_context`)
+    names no behavior: a tie (e.g. uniform ``λ``) is undecided, not the first column. A
+    switch never followed before the next one (or the end) counts the whole segment.
+    Returns one lag per switch, in order.
     """
     lam = np.asarray(lam, dtype=np.float64)
     truth = np.asarray(truth, dtype=np.float64)
@@ -415,6 +421,9 @@ def switch_lags(lam, truth, hold: int = 1) -> list[int]:
     _check_hold(hold)
     label = truth.argmax(axis=1)
     guess = lam.argmax(axis=1)
+    if lam.shape[1] > 1:
+        top = np.sort(lam, axis=1)
+        guess = np.where(top[:, -1] - top[:, -2] > TIE, guess, -1)  # a tie names no behavior
     return [_first_held(guess[a:b] == label[a], hold) for a, b in _switch_segments(label)]
 
 

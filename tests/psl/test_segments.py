@@ -234,3 +234,12 @@ def test_held_lags_and_evidence_lags():
             switch_lags(lam, truth, hold=bad)
         with pytest.raises(ValueError, match="hold"):
             evidence_lags(like, truth, hold=bad)
+
+
+def test_a_tie_names_no_behavior_in_switch_lags():
+    # switching to the FIRST column: a uniform row at the switch must not count as naming it
+    truth = template(["b"] * 4 + ["a"] * 5, ["a", "b"])
+    lam = np.array([[0, 1]] * 4 + [[0.5, 0.5], [0.5, 0.5], [0.7, 0.3], [0.7, 0.3], [0.7, 0.3]], dtype=float)
+    assert switch_lags(lam, truth) == [2]
+    lam[4] = [0.5 + 1e-3, 0.5 - 1e-3]  # a margin above the tie is a decision
+    assert switch_lags(lam, truth) == [0]
