@@ -1247,7 +1247,9 @@ class FuzzyPSL:
                 or max_passes < 1:
             raise ValueError(f"max_passes must be a whole number >= 1, got {max_passes!r}")
         n = len(self)
-        dims = np.asarray(list(strict), dtype=np.int64) if len(strict) else np.zeros(0, np.int64)
+        dims = np.asarray(list(strict)) if len(strict) else np.zeros(0, np.int64)
+        if dims.dtype.kind not in "iu" or dims.ndim != 1:
+            raise TypeError(f"strict must be whole-number dimension indices, got {list(strict)!r}")
         if dims.size and (self._dim is None or dims.min() < 0 or dims.max() >= self._dim):
             raise ValueError(f"strict dimensions {dims.tolist()} are not all in range(dim={self._dim})")
         seed = np.zeros(n, dtype=bool)
@@ -1330,18 +1332,14 @@ class FuzzyPSL:
         return True
 
     def _subset(self, keep: np.ndarray) -> "FuzzyPSL":
-        """A new library of the hypotheses where ``keep`` (ancestors included), in creation
-        order, with their confidences and this library's parameters and contexts."""
+        """A new library of the hypotheses where ``keep`` (which holds the ancestors of each),
+        in creation order, with their confidences and this library's parameters and contexts."""
         with warnings.catch_warnings():  # the parameters were checked (and warned about) already
             warnings.simplefilter("ignore")
             lib = FuzzyPSL(self._eps_given, dim=self._dim, **self._params())
         for name in self._contexts:
             lib.add_context(name)
-        keep = np.array(keep, dtype=bool)
         parent = self._parent.view() if len(self) else np.zeros(0, np.int64)
-        for h in range(len(keep) - 1, -1, -1):  # a parent comes before its children
-            if keep[h] and parent[h] >= 0:
-                keep[parent[h]] = True
         idx = np.flatnonzero(keep)
         new_id = np.full(len(self), -1, dtype=np.int64)
         for h in idx.tolist():

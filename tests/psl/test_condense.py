@@ -121,7 +121,7 @@ def test_an_empty_library_condenses_to_an_empty_one():
 @pytest.mark.parametrize("kwargs, error", [
     ({"fit": 0.0}, ValueError), ({"fit": 1.5}, ValueError), ({"fit": True}, ValueError),
     ({"tolerance": -1.0}, ValueError), ({"tolerance": float("nan")}, ValueError),
-    ({"strict": (8,)}, ValueError), ({"strict": (-1,)}, ValueError),
+    ({"strict": (8,)}, ValueError), ({"strict": (-1,)}, ValueError), ({"strict": (0.5,)}, TypeError),
     ({"max_passes": 0}, ValueError), ({"keep": np.ones(3, bool)}, ValueError),
     ({"keep": [10 ** 9]}, ValueError), ({"keep": [0.5]}, TypeError),
 ])
