@@ -21,6 +21,22 @@ likelihood of the event that arrived weighs each context. The likelihood is eith
 ``temper`` raises the likelihood to a power below 1 where consecutive events are
 far from independent (a 20 Hz stream repeats itself).
 
+``nearest`` adds graded evidence where the matches give none: the observation layer's
+matches are floored (the controller preset's ``match_floor`` 0.65 makes a membership
+below it 0), and where the stream leaves what was demonstrated — another heading, another
+speed, a way no demonstration drove — no hypothesis matches and every context matches
+0, which is no evidence at all: the filter only holds what it had. With
+``nearest="fallback"`` such a tick is weighed instead by each context's nearest
+demonstrated event: its membership ``max(0, 1 - mean_d |e_d - x_d| / w_d)`` (the mean
+cone without a floor, ``w`` the widths ``cell``, by default the demonstrations'
+``layout.eps``) of the nearest (L1, scaled) event ``x`` of that context's
+demonstrations, in the likelihood ``exp(-(1 - m)² / (2 nearest_sigma2))``;
+``nearest="always"`` multiplies that likelihood into every tick's;
+``nearest_dims="observation"`` seeks the nearest event in the observation alone (not
+the action: the speed one drives at). The layer reads the
+events itself from ``event_topic`` and keeps the demonstrations' events (scaled) with
+its learned state.
+
 ``durations=True`` replaces the constant ``stay`` by explicit segment durations
 (:func:`hpsl.psl.segment_step`, a hidden semi-Markov model's filter): each context's
 durations are a log-normal fitted to its demonstrations' lengths in ticks (log-sd at
@@ -47,6 +63,8 @@ from hpsl.layers.messages import ContextMatch, RobotEvent
 __all__ = ["RECOGNITION_SIGMA2", "RecognitionLayer", "SwitchingContextLayer", "SwitchingParams", "SwitchingState"]
 
 LIKELIHOODS = ("fuzzy", "discrete")
+NEAREST = ("off", "fallback", "always")
+NEAREST_DIMS = ("all", "observation")
 
 
 def _cell_converter(value: Any) -> float | tuple[float, ...] | None:
@@ -87,6 +105,17 @@ class SwitchingParams:
         Largest hazard of a segment ending (``durations=True`` only;
         :func:`hpsl.psl.duration_hazards`): a context that goes on longer than its
         demonstrations is not forced out while the evidence holds it.
+    nearest
+        Evidence from each context's nearest demonstrated event (fuzzy likelihood
+        only): ``"off"`` (default), ``"fallback"`` (on the ticks at which every
+        context matches 0) or ``"always"`` (on every tick, times the match likelihood).
+    nearest_sigma2
+        ``σ²`` of the nearest-event likelihood ``exp(-(1 - m)² / (2σ²))``.
+    nearest_dims
+        What the nearest event is sought in: ``"all"`` the dimensions of the event,
+        ``"observation"`` only its observation (the dimensions after the layout's
+        ``n_action``), so that driving slower or faster than the teacher did is no
+        evidence against a behavior.
     """
 
     likelihood: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(LIKELIHOODS))
@@ -100,6 +129,15 @@ class SwitchingParams:
     durations: bool = attrs.field(default=False)
     spread: float = attrs.field(default=0.1, validator=_positive)
     ceiling: float = attrs.field(default=0.05)
+    nearest: str = attrs.field(default="off", validator=attrs.validators.in_(NEAREST))
+    nearest_sigma2: float = attrs.field(default=0.01, validator=_positive)
+    nearest_dims: str = attrs.field(default="all", validator=attrs.validators.in_(NEAREST_DIMS))
+
+    @nearest.validator
+    def _check_nearest(self, _a: Any, value: Any) -> None:
+        if value != "off" and self.likelihood != "fuzzy":
+            raise ValueError(f"nearest={value!r} needs likelihood='fuzzy' (the discrete likelihood is graded "
+                             f"already), got likelihood={self.likelihood!r}")
 
     @durations.validator
     def _check_durations(self, _a: Any, value: Any) -> None:
@@ -131,10 +169,15 @@ class SwitchingState(ContextState):
     """Adds, for discrete likelihoods, the quantisation, the per-context libraries and
     event frequencies (learned), and the recent symbols (running); for explicit
     durations, the hazards (learned) and the filter's state over (context, duration)
-    (running)."""
+    (running); for nearest-event evidence, the widths and each context's demonstrated
+    events divided by them (learned)."""
 
     def __init__(self, seed: int | None = None):
         self.hazards: np.ndarray | None = None
+        self.widths: np.ndarray | None = None
+        self.skip = 0  # leading dimensions of an event left out of the nearest-event search
+        self.demonstrated: dict[str, np.ndarray] = {}
+        self._trees: dict[str, Any] = {}
         self.cell: np.ndarray | None = None
         self.libraries: dict[str, Any] = {}
         self.frequencies: dict[str, dict[tuple, int]] = {}
@@ -151,6 +194,10 @@ class SwitchingState(ContextState):
                       **{f"library{i}": learner_to_bytes(lib) for i, lib in enumerate(self.libraries.values())}}
         if self.hazards is not None:
             arrays = {**arrays, "hazards": self.hazards}
+        if self.widths is not None:
+            meta = {**meta, "nearest_skip": self.skip}
+            arrays = {**arrays, "nearest_widths": self.widths,
+                      **{f"nearest{i}": self.demonstrated[c] for i, c in enumerate(self.contexts)}}
         return meta, arrays
 
     def restore(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
@@ -163,6 +210,22 @@ class SwitchingState(ContextState):
                     or not np.all((haz >= 0) & (haz <= 1)):
                 raise ValueError(f"hazards must be (contexts, D) values in [0, 1], got shape {haz.shape}")
             self.hazards = haz
+        self.widths, self.skip, self.demonstrated, self._trees = None, 0, {}, {}
+        if "nearest_widths" in arrays:
+            widths = np.asarray(arrays["nearest_widths"], dtype=float)
+            if widths.ndim != 1 or widths.size == 0 or not np.all(np.isfinite(widths)) or np.any(widths <= 0):
+                raise ValueError(f"nearest_widths must be finite widths > 0, got {widths!r}")
+            skip = meta.get("nearest_skip", 0)
+            if isinstance(skip, bool) or not isinstance(skip, int) or skip < 0:
+                raise ValueError(f"nearest_skip must be a whole number >= 0, got {skip!r}")
+            demonstrated = {}
+            for i, c in enumerate(meta["contexts"]):
+                ev = np.asarray(arrays.get(f"nearest{i}", np.zeros((0, 0))), dtype=float)
+                if ev.ndim != 2 or ev.shape[0] == 0 or ev.shape[1] != widths.size or not np.all(np.isfinite(ev)):
+                    raise ValueError(f"nearest{i} (context {c!r}) must be a non-empty finite (N, {widths.size}) "
+                                     f"array of events, got shape {ev.shape}")
+                demonstrated[c] = ev
+            self.widths, self.skip, self.demonstrated = widths, skip, demonstrated
         if "cell" in arrays:
             self.cell = np.asarray(arrays["cell"], dtype=float)
             self.alphabet = int(meta["alphabet"])
@@ -172,6 +235,29 @@ class SwitchingState(ContextState):
             self.libraries = {c: learner_from_bytes(ArbitratedPSL, arrays[f"library{i}"])
                               for i, c in enumerate(meta["contexts"])}
         super().restore(meta, arrays)
+
+    def nearest_membership(self, events: Any) -> np.ndarray:
+        """Per context, ``max(0, 1 - mean_d |e_d - x_d| / w_d)`` for the nearest (L1,
+        scaled) of its demonstrated events ``x``, over the dimensions searched (all, or
+        those after the first ``skip``): shape ``(K,)`` for one event ``(D,)``, ``(T, K)``
+        for events ``(T, D)``."""
+        from scipy.spatial import cKDTree
+
+        if self.widths is None:
+            raise ValueError("no demonstrated events were learned (nearest='off' at training)")
+        e = np.asarray(events, dtype=float)
+        dim = self.skip + self.widths.size
+        if e.ndim not in (1, 2) or e.shape[-1] != dim or not np.all(np.isfinite(e)):
+            raise ValueError(f"events must be finite, of dimension {dim}, got shape {e.shape}")
+        scaled = np.atleast_2d(e)[:, self.skip:] / self.widths
+        out = np.empty((scaled.shape[0], len(self.contexts)))
+        for i, c in enumerate(self.contexts):
+            tree = self._trees.get(c)
+            if tree is None:
+                tree = self._trees[c] = cKDTree(self.demonstrated[c])
+            distance, _ = tree.query(scaled, k=1, p=1)
+            out[:, i] = np.maximum(0.0, 1.0 - distance / self.widths.size)
+        return out[0] if e.ndim == 1 else out
 
     def _clear_running(self) -> None:
         super()._clear_running()
@@ -217,9 +303,14 @@ class SwitchingContextLayer(ContextLayerBase):
         return self.params.likelihood == "discrete"
 
     @property
+    def reads_events(self) -> bool:
+        """Whether the layer reads ``event_topic`` (discrete likelihoods, nearest-event evidence)."""
+        return self.discrete or self.params.nearest != "off"
+
+    @property
     def inputs(self) -> tuple[Input, ...]:
         ins = list(super().inputs)
-        if self.discrete:
+        if self.reads_events:
             ins.insert(1, Input(Topic(self.event_topic, RobotEvent)))
         return tuple(ins)
 
@@ -232,8 +323,19 @@ class SwitchingContextLayer(ContextLayerBase):
             raise ValueError(f"{self.name!r}: an event of dimension {e.size}, expected {state.cell.size}")
         return tuple(int(v) for v in np.rint(e / state.cell))
 
+    def _widths(self, demonstrations: Sequence[Any], what: str) -> np.ndarray:
+        """``cell`` or the demonstrations' ``layout.eps``."""
+        if self.params.cell is not None:
+            return np.asarray(self.params.cell, dtype=float)
+        layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
+        if layout is None or getattr(layout, "eps", None) is None:
+            raise ValueError(f"{self.name!r}: {what} needs SwitchingParams(cell=...) or "
+                             "demonstrations with a layout (its eps are the widths)")
+        return np.asarray(layout.eps, dtype=float)
+
     def train(self, state: SwitchingState, demonstrations: Sequence[Any]) -> None:
-        """Learn the context names and, for discrete likelihoods, one library per context."""
+        """Learn the context names and, for discrete likelihoods, one library per context;
+        for nearest-event evidence, each context's demonstrated events."""
         from hpsl.psl import ArbitratedPSL
 
         from hpsl.psl import duration_hazards
@@ -250,6 +352,29 @@ class SwitchingContextLayer(ContextLayerBase):
                 lengths[d.label].append(n)
             state.hazards = duration_hazards([lengths[c] for c in contexts], self.params.spread,
                                              ceiling=self.params.ceiling)
+        state.widths, state.skip, state.demonstrated, state._trees = None, 0, {}, {}
+        if self.params.nearest != "off":
+            rows: dict[str, list[np.ndarray]] = {c: [] for c in contexts}
+            for i, d in enumerate(demonstrations):
+                ev = np.asarray(getattr(d, "events", None), dtype=float)
+                if ev.ndim != 2 or len(ev) == 0 or not np.all(np.isfinite(ev)):
+                    raise ValueError(f"{self.name!r}: demonstration #{i} needs .events as a non-empty finite "
+                                     "(T, D) array for nearest-event evidence")
+                rows[d.label].append(ev)
+            dims = {ev.shape[1] for evs in rows.values() for ev in evs}
+            if len(dims) != 1:
+                raise ValueError(f"{self.name!r}: demonstrations of different dimensions {sorted(dims)}")
+            dim = dims.pop()
+            widths = np.broadcast_to(self._widths(demonstrations, "nearest-event evidence"), (dim,)).astype(float)
+            skip = 0
+            if self.params.nearest_dims == "observation":
+                layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
+                skip = getattr(layout, "n_action", None)
+                if isinstance(skip, bool) or not isinstance(skip, int) or not 0 <= skip < dim:
+                    raise ValueError(f"{self.name!r}: nearest_dims='observation' needs demonstrations with a layout "
+                                     f"whose n_action leaves an observation (got n_action {skip!r}, {dim} dimensions)")
+            state.widths, state.skip = widths[skip:].copy(), skip
+            state.demonstrated = {c: np.vstack(evs)[:, skip:] / state.widths for c, evs in rows.items()}
         if self.discrete:
             p = self.params
             events = []
@@ -258,14 +383,7 @@ class SwitchingContextLayer(ContextLayerBase):
                 if ev.ndim != 2 or len(ev) == 0:
                     raise ValueError(f"{self.name!r}: demonstration #{i} needs .events as a non-empty (T, D) array")
                 events.append(ev)
-            if p.cell is not None:
-                cell = np.asarray(p.cell, dtype=float)
-            else:
-                layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
-                if layout is None or getattr(layout, "eps", None) is None:
-                    raise ValueError(f"{self.name!r}: discrete likelihoods need SwitchingParams(cell=...) or "
-                                     "demonstrations with a layout (its eps are the cells)")
-                cell = np.asarray(layout.eps, dtype=float)
+            cell = self._widths(demonstrations, "the discrete likelihood")
             dim = events[0].shape[1]
             if any(ev.shape[1] != dim for ev in events):
                 raise ValueError(f"{self.name!r}: demonstrations of different dimensions "
@@ -298,7 +416,17 @@ class SwitchingContextLayer(ContextLayerBase):
             if msg is None:
                 return None
             match = self._aligned(state, msg.contexts, msg.match, f"the match on {self.below.name!r}")
-            return np.exp(-(1.0 - np.clip(match, 0.0, 1.0)) ** 2 / (2.0 * p.sigma2))
+            like = np.exp(-(1.0 - np.clip(match, 0.0, 1.0)) ** 2 / (2.0 * p.sigma2))
+            if p.nearest == "off" or (p.nearest == "fallback" and np.any(match > 0)):
+                return like
+            event = inputs.get(self.event_topic)
+            if event is None:
+                return like
+            if state.widths is None:
+                raise ValueError(f"{self.name!r}: nearest={p.nearest!r} but no demonstrated events were learned; "
+                                 "train the stack again")
+            near = np.exp(-(1.0 - state.nearest_membership(event.event)) ** 2 / (2.0 * p.nearest_sigma2))
+            return near if p.nearest == "fallback" else like * near
         msg = inputs.get(self.event_topic)
         if msg is None:
             return None
@@ -363,7 +491,11 @@ class RecognitionLayer(SwitchingContextLayer):
     and read ``result.responsibility["recognition"]``. Its default parameters are a
     :class:`SwitchingParams` with ``σ² = RECOGNITION_SIGMA2`` (0.2) and explicit
     durations (``durations=True``, ``spread`` 0.1, hazard ceiling 0.05), the
-    apartment's cross-validated choice.
+    apartment's cross-validated choice among the candidates without nearest-event
+    evidence. ``SwitchingParams(nearest="fallback")`` adds that evidence where nothing
+    matches; it is off by default because the cross-validation's choice with it
+    (``nearest="always"``) makes the apartment's manual tour worse and one held-out
+    demonstration settle late (docs/recognition.md).
     """
 
     default_name = "recognition"
