@@ -140,3 +140,84 @@ def test_only_the_per_context_strategy_condenses():
 def test_too_few_passes_is_an_error_not_a_silent_partial_library(library):
     with pytest.raises(RuntimeError, match="max_passes"):
         library.condensed(0.99, max_passes=1)
+
+
+# ---------------------------------------------------------------- rules the mutation run found unguarded
+def test_keeping_everything_gives_the_same_library():
+    # A B A C ...: the first root (A => B) grows a child, so parents at index 0 are mapped too
+    library = FuzzyPSL.controller_preset(1.0, dim=2)
+    library.learn(np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 0.0], [0.0, 5.0]] * 6), context="A")
+    assert any(h.parent == 0 for h in library.hypotheses)
+    same = library.condensed(0.8, keep=np.ones(len(library), dtype=bool))
+    assert len(same) == len(library)
+    for a, b in zip(library.hypotheses, same.hypotheses):
+        assert a.parent == b.parent
+        assert np.array_equal(a.body, b.body) and np.array_equal(a.head, b.head)
+        assert all(a.confidence(c) == b.confidence(c) for c in library.contexts)
+
+
+def test_the_ends_of_the_ranges_are_accepted(library):
+    n = len(library)
+    assert len(library.condensed(1.0)) <= n  # fit 1: heads must agree exactly
+    assert len(library.condensed(0.8, strict=(0, 1), tolerance=0.0)) <= n
+    assert len(library.condensed(0.8, keep=[0, n - 1])) > 0
+    assert len(library.condensed(0.8, max_passes=1_000)) == len(library.condensed(0.8))
+
+
+def test_tolerance_without_strict_dimensions_changes_nothing(library):
+    a, b = library.condensed(0.8), library.condensed(0.8, tolerance=0.0)
+    assert [h.head.tobytes() for h in a.hypotheses] == [h.head.tobytes() for h in b.hypotheses]
+
+
+@pytest.mark.parametrize("kwargs", [{"tolerance": True}, {"max_passes": True}, {"max_passes": 2.0}])
+def test_flags_and_fractions_are_not_counts(library, kwargs):
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        library.condensed(**kwargs)
+
+
+def test_a_keep_index_at_the_end_is_out_of_range(library):
+    with pytest.raises(ValueError, match="keep indices"):
+        library.condensed(keep=[len(library)])
+
+
+def test_a_library_of_one_hypothesis_keeps_it():
+    psl = FuzzyPSL.controller_preset(EPS)
+    psl.learn(np.array([[0.3, 0.0] + [1.0] * 6, [0.3, 0.1] + [1.2] * 6]), context="A")
+    assert len(psl) == 1
+    one = psl.condensed()
+    assert len(one) == 1 and np.array_equal(one.hypotheses[0].head, psl.hypotheses[0].head)
+
+
+def test_a_scalar_width_library_with_three_contexts_condenses():
+    rng = np.random.default_rng(4)
+    psl = FuzzyPSL.controller_preset(0.8, dim=3)
+    for _ in range(3):
+        for c, phase in (("A", 0.0), ("B", 2.0), ("C", 4.0)):
+            t = np.linspace(0, 2 * np.pi, 40) + phase
+            psl.learn(np.stack([np.sin(t), np.cos(t), np.sin(2 * t)], axis=1) * 2 + rng.normal(0, 0.05, (40, 3)),
+                      context=c)
+    small = psl.condensed(0.8)
+    assert small.dim == 3 and small.contexts == ("A", "B", "C") and len(small) < len(psl)
+    for hyp in psl.hypotheses:  # every context still predicts what the full library does there
+        _, full = psl.predict_with_contexts(hyp.body)
+        _, now = small.predict_with_contexts(hyp.body)
+        for c in psl.contexts:
+            if full[c].event is not None:
+                assert now[c].event is not None
+                assert 1 - np.mean(np.minimum(np.abs(now[c].event - full[c].event) / 0.8, 1)) >= 0.8 - 1e-9
+
+
+def test_worked_example_a_b_a_c():
+    """A B A C A B A C ...: the library learns A => B, B => A, A => C, C => A, then C A => B and
+    B A => C (after A both B and C follow; the history tells which). Condensed, B A => C goes:
+    after B A the root A => C (confidence 0.545 against A => B's 0.5) already predicts C. C A => B
+    stays: without it A => C would predict C after C A."""
+    a, b, c = [0.0, 0.0], [5.0, 0.0], [0.0, 5.0]
+    library = FuzzyPSL.controller_preset(1.0, dim=2)
+    library.learn(np.array([a, b, a, c] * 6), context="A")
+    learned = [(h.body.tolist(), h.head.tolist()) for h in library.hypotheses]
+    assert learned == [([a], b), ([b], a), ([a], c), ([c], a), ([c, a], b), ([b, a], c)]
+    small = library.condensed(0.8)
+    assert [(h.body.tolist(), h.head.tolist()) for h in small.hypotheses] == learned[:5]
+    for history, nxt in (([b, a], c), ([c, a], b)):
+        assert small.predict(np.array(history)).event.tolist() == nxt
