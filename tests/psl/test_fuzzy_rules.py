@@ -84,3 +84,60 @@ def test_paper6_keeps_one_hypothesis_per_head_for_every_head():
     pred = psl.predict([[0.0]])
     assert pred.hypotheses.tolist() == [0, 2]
     assert pred.weights.tolist() == [1.0, 1.0]
+
+
+@pytest.mark.parametrize("strategy", ["paper7", "paper6", "contexts"])
+def test_a_hypothesis_is_never_added_twice_across_contexts(strategy):
+    # the same demonstrations in A, then in B: B finds A's hypotheses (children of
+    # hypothesis 0 among them) among its matches and gives them confidence, never a copy
+    rng = np.random.default_rng(3)
+    demos = [rng.integers(0, 3, size=(int(rng.integers(3, 8)), 1)).astype(float) for _ in range(6)]
+    psl = FuzzyPSL(0.5, 0.9, strategy=strategy)
+    for d in demos:
+        psl.learn(d, context="A")
+    in_a = shape(psl)
+    assert psl.max_length == 2 and sum(1 for h in in_a if h[2] == 0) == 2
+    for d in demos:
+        psl.learn(d, context="B")
+    both = shape(psl)
+    assert len(set(both)) == len(both)
+    assert both[:len(in_a)] == in_a
+
+
+# ------------------------------------------------------------------ prediction
+def test_a_context_that_chose_nothing_predicts_nothing_and_divides_by_nothing():
+    # contexts strategy: after 0, A's choice is (0)=>1; B never saw 0 (C = 0 there): no choice
+    psl = FuzzyPSL(1.0, 0.9, strategy="contexts")
+    psl.learn([[0.0], [1.0]], context="A")
+    psl.learn([[5.0], [6.0]], context="B")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        combined, per = psl.predict_with_contexts([[0.0]])
+        only_b = psl.predict([[0.0]], {"B": 1.0})
+    assert combined.event.tolist() == [1.0] and combined.hypothesis == 0 and combined.weights.tolist() == [1.0]
+    assert per["A"].event.tolist() == [1.0]
+    assert per["B"].event is None and per["B"].hypothesis is None and per["B"].trust == 0.0
+    assert only_b.event is None
+
+
+def test_paper6_squared_center_of_sum_takes_each_head_s_cover_by_every_weight():
+    # two heads 0.5 apart (eps 1): weights M = 1 and 0.3. At head 10.5 the aggregated set is
+    # max(0.3 * 1, 1 * E_10(10.5) = 0.5) = 0.5, at head 10 it is 1:
+    # event = (1² * 10 + 0.5² * 10.5) / (1² + 0.5²) = 10.1
+    psl = FuzzyPSL([1.0], 0.9, strategy="paper6")
+    psl.add_context("default")
+    for head, c in ((10.0, 1.0), (10.5, 0.3)):
+        i = psl._add_hypothesis(None, np.array([0.0]), np.array([head]))
+        psl._num[i, 0], psl._den[i, 0] = c, 1.0
+    pred = psl.predict([[0.0]])
+    assert pred.weights.tolist() == pytest.approx([1.0, 0.3])
+    assert pred.event.tolist() == pytest.approx([10.1])
+
+
+def test_center_of_max_is_the_midpoint_of_the_extremes_in_each_dimension():
+    # two equally weighted hypotheses with heads (0, 10) and (4, 2): per dimension the
+    # extremes are 0..4 and 2..10, so the event is (2, 6)
+    psl = build([1.0, 1.0], [(None, [0.0, 0.0], [0.0, 10.0]), (None, [0.0, 0.0], [4.0, 2.0])])
+    pred = psl.predict([[0.0, 0.0]])
+    assert pred.hypotheses.tolist() == [0, 1] and pred.weights.tolist() == [1.0, 1.0]
+    assert pred.event.tolist() == [2.0, 6.0]
