@@ -141,3 +141,46 @@ def test_center_of_max_is_the_midpoint_of_the_extremes_in_each_dimension():
     pred = psl.predict([[0.0, 0.0]])
     assert pred.hypotheses.tolist() == [0, 1] and pred.weights.tolist() == [1.0, 1.0]
     assert pred.event.tolist() == [2.0, 6.0]
+
+
+def test_an_empty_prediction_has_no_hypotheses_and_checks_the_event():
+    psl = FuzzyPSL(1.0, dim=2)
+    pred = psl.predict([[0.0, 0.0]])
+    assert pred.event is None and pred.hypothesis is None and pred.trust == 0.0
+    assert pred.hypotheses.dtype == np.int64 and pred.hypotheses.shape == (0,) and pred.weights.shape == (0,)
+    assert pred.membership([1.0, 2.0]) == 0.0
+    for bad in ([[1.0, 2.0]], [np.nan, 0.0], 1.0):
+        with pytest.raises(ValueError, match=re.escape(f"event must be a finite 1-D vector, got {bad!r}")):
+            pred.membership(bad)
+
+
+def test_a_prediction_s_membership_checks_the_event_s_shape():
+    psl = FuzzyPSL(1.0)
+    psl.learn([[0.0, 0.0], [1.0, 0.0]])
+    pred = psl.predict([[0.0, 0.0]])
+    assert pred.membership([1.0, 0.0]) == 1.0 and pred.membership([1.5, 0.0]) == 0.5
+    with pytest.raises(ValueError, match=re.escape("event must have shape (2,), got (3,)")):
+        pred.membership([1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=re.escape("event must have shape (2,), got (1,)")):
+        psl.explain([[0.0, 0.0]], [1.0])
+
+
+def test_the_controller_preset_s_parameters():
+    psl = FuzzyPSL.controller_preset(0.3, dim=2)
+    assert psl.eps.tolist() == [0.3, 0.3]
+    assert (psl.alpha_hat, psl.saturation, psl.match_floor) == (0.9, 0.9, 0.65)
+    assert (psl.conjunction, psl.strategy, psl.selection) == ("mean", "contexts", "longest")
+    psl = FuzzyPSL.controller_preset([0.2, 0.4], 0.8, match_floor=0.5)
+    assert psl.eps.tolist() == [0.2, 0.4]
+    assert (psl.alpha_hat, psl.saturation, psl.match_floor) == (0.8, 0.8, 0.5)
+
+
+def test_hypotheses_are_indexed_like_a_sequence():
+    psl = FuzzyPSL(0.5)
+    psl.learn(np.array([[0.0], [1.0], [2.0], [2.0]] * 3))
+    n = len(psl)
+    assert psl.hypotheses[-n].index == 0 and psl.hypotheses[-1].index == n - 1
+    assert psl.hypotheses[0].parent is None and psl.hypotheses[n - 1].parent is not None
+    for i in (n, -n - 1):
+        with pytest.raises(IndexError, match=re.escape(f"hypothesis index {i} out of range for a library of {n}")):
+            psl.hypotheses[i]
