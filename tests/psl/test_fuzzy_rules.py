@@ -184,3 +184,75 @@ def test_hypotheses_are_indexed_like_a_sequence():
     for i in (n, -n - 1):
         with pytest.raises(IndexError, match=re.escape(f"hypothesis index {i} out of range for a library of {n}")):
             psl.hypotheses[i]
+
+
+def test_predict_with_contexts_without_a_match_gives_empty_predictions():
+    empty = FuzzyPSL(1.0, dim=1)
+    combined, per = empty.predict_with_contexts([[0.0]])
+    assert combined.event is None and combined.weights.shape == (0,) and per == {}
+    psl = FuzzyPSL(1.0)
+    psl.learn([[0.0], [1.0]], context="A")
+    combined, per = psl.predict_with_contexts([[5.0]])   # nothing matches 5
+    assert combined.event is None and combined.hypotheses.shape == (0,)
+    assert list(per) == ["A"] and per["A"].event is None and per["A"].weights.shape == (0,)
+
+
+# ------------------------------------------------------------------ explain (PSLH)
+def explainer(**kw):
+    # h0 (0)=>10, h1 (5)=>20, h2 (1, 0)=>30 extends h0, h3 (2, 1, 0)=>40 extends h2
+    return build([1.0], [(None, [0.0], [10.0]), (None, [5.0], [20.0]), (0, [1.0], [30.0]), (2, [2.0], [40.0])], **kw)
+
+
+def test_explain_takes_the_longest_match_whose_head_fits():
+    psl = explainer()
+    assert psl.explain([[2.0], [1.0], [0.0]], [40.0]) == 3
+    assert psl.explain([[2.0], [1.0], [0.0]], [30.0]) == 2     # h3 matches but its head does not fit
+    assert psl.explain([[2.0], [1.0], [0.0]], [10.0]) == 0     # two levels down
+    assert psl.explain([[9.0], [1.0], [0.0]], [30.0]) == 2     # no match of length 3: length 2 next
+    assert psl.explain([[2.0], [1.0], [0.0]], [20.0]) is None  # h1 fits but does not match
+
+
+def test_explain_accepts_a_head_exactly_at_alpha_hat():
+    psl = explainer(alpha_hat=0.75)
+    assert psl.explain([[0.0]], [10.25]) == 0    # membership 1 - 0.25 = 0.75
+    assert psl.explain([[0.0]], [10.2500001]) is None
+
+
+def test_explain_in_a_library_of_one_hypothesis():
+    psl = build([1.0], [(None, [0.0], [10.0])])
+    assert psl.explain([[0.0]], [10.0]) == 0
+
+
+# ------------------------------------------------------------------ contexts and input checks
+def test_context_names_are_non_empty_strings_and_need_the_dimension():
+    psl = FuzzyPSL(1.0)
+    with pytest.raises(ValueError, match=re.escape("the event dimension is not known yet; learn a demonstration "
+                                                   "first or pass dim= / a vector eps")):
+        psl.add_context("A")
+    psl = FuzzyPSL(1.0, dim=1)
+    for bad in ("", 3, None):
+        with pytest.raises(TypeError, match=re.escape(f"context names are non-empty strings, got {bad!r}")):
+            psl.add_context(bad)
+    assert psl.contexts == ()
+
+
+def test_many_contexts_each_keep_their_own_confidence():
+    psl = FuzzyPSL(1.0)
+    names = [f"c{j}" for j in range(9)]
+    for j, name in enumerate(names):
+        psl.learn([[0.0], [float(j)]], context=name)
+    assert psl.contexts == tuple(names) and psl.add_context("c3") == 3
+    assert len(psl) == 9
+    for j, name in enumerate(names):
+        assert [h.confidence(name) for h in psl.hypotheses][j] == 1.0
+    assert psl._num.shape[1] == 16   # the columns double when full: 4, 8, 16
+
+
+def test_the_demonstration_checks_name_the_problem():
+    psl = FuzzyPSL(1.0)
+    with pytest.raises(ValueError, match=re.escape("demonstration is empty: it needs at least 2 event(s), got 1")):
+        psl.learn([[1.0, 2.0, 3.0]])
+    with pytest.raises(ValueError, match=re.escape("demonstration must be a 2-D array (T, D): ")):
+        psl.learn([[1.0], [1.0, 2.0]])
+    with pytest.raises(ValueError, match=re.escape("demonstration contains NaN or inf (first at row 2, column 1)")):
+        psl.learn([[1.0, 1.0], [2.0, 2.0], [3.0, np.inf]])
