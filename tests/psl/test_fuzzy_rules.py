@@ -256,3 +256,40 @@ def test_the_demonstration_checks_name_the_problem():
         psl.learn([[1.0], [1.0, 2.0]])
     with pytest.raises(ValueError, match=re.escape("demonstration contains NaN or inf (first at row 2, column 1)")):
         psl.learn([[1.0, 1.0], [2.0, 2.0], [3.0, np.inf]])
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"eps": "0.3"}, TypeError, "eps must be a number or a vector of numbers, got '0.3'"),
+    ({"eps": [[0.3]]}, ValueError, "eps must be a positive scalar or a 1-D vector, got shape (1, 1)"),
+    ({"eps": []}, ValueError, "eps must be a positive scalar or a 1-D vector, got shape (0,)"),
+    ({"eps": [0.3, 0.0]}, ValueError, "eps must be finite and >= 1e-12 in every dimension (a narrower cone "
+                                      "never matches), got [0.3, 0.0]"),
+    ({"alpha_hat": 0.0}, ValueError, "alpha_hat must be in (0, 1], got 0.0"),
+    ({"alpha_hat": 1.5}, ValueError, "alpha_hat must be in (0, 1], got 1.5"),
+    ({"match_floor": 1.0}, ValueError, "match_floor must be in [0, 1), got 1.0"),
+    ({"match_floor": -0.1}, ValueError, "match_floor must be in [0, 1), got -0.1"),
+    ({"head_floor": 1.0}, ValueError, "head_floor must be None or in [0, 1), got 1.0"),
+    ({"head_floor": "0"}, TypeError, "head_floor must be a number, got '0'"),
+    ({"saturation": 0.0}, ValueError, "saturation must be in (0, 1], got 0.0"),
+    ({"saturation": True}, TypeError, "saturation must be a number, got True"),
+    ({"conjunction": "max"}, ValueError, "unknown conjunction 'max'; choose one of ('min', 'product', 'mean', 'rms')"),
+    ({"selection": "first"}, ValueError, "unknown selection 'first'; choose one of ('longest', 'best-match')"),
+    ({"strategy": "paper8"}, ValueError, "unknown strategy 'paper8'; choose one of ('paper7', 'paper6', 'contexts')"),
+    ({"eps": [0.3, 0.3], "dim": 3}, ValueError, "dim=3 does not match eps of length 2"),
+    ({"dim": 0}, ValueError, "event dimension must be >= 1, got 0"),
+])
+def test_every_parameter_check_names_the_parameter(kwargs, error, message):
+    kwargs = {"eps": 0.3, **kwargs}
+    with pytest.raises(error, match=re.escape(message)):
+        FuzzyPSL(**kwargs)
+
+
+def test_the_bounds_of_the_parameters_are_accepted():
+    psl = FuzzyPSL(1e-12, alpha_hat=1.0, match_floor=0.0, saturation=1.0, head_floor=0.0, dim=1)
+    assert (psl.alpha_hat, psl.match_floor, psl.saturation, psl.head_floor) == (1.0, 0.0, 1.0, 0.0)
+    assert FuzzyPSL([0.1, 0.2], dim=2).dim == 2 and FuzzyPSL(0.3, dim=1).eps.tolist() == [0.3]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        FuzzyPSL(0.3, conjunction="mean", match_floor=0.65)
+    with pytest.warns(UserWarning, match=re.escape("conjunction='rms' with match_floor=0")):
+        FuzzyPSL(0.3, conjunction="rms")
