@@ -293,3 +293,18 @@ def test_the_bounds_of_the_parameters_are_accepted():
         FuzzyPSL(0.3, conjunction="mean", match_floor=0.65)
     with pytest.warns(UserWarning, match=re.escape("conjunction='rms' with match_floor=0")):
         FuzzyPSL(0.3, conjunction="rms")
+
+
+@pytest.mark.parametrize("bad", [[-0.5, 1.5], [np.nan, 1.0], [np.inf, 1.0], [0.0, 0.0], {"A": -1.0, "B": 2.0}])
+def test_responsibilities_are_finite_non_negative_and_not_all_zero(bad):
+    psl = FuzzyPSL(1.0)
+    psl.learn([[0.0], [1.0]], context="A")
+    psl.learn([[0.0], [2.0]], context="B")
+    shown = list(bad.values()) if isinstance(bad, dict) else bad
+    with pytest.raises(ValueError, match=re.escape(f"responsibilities must be finite, >= 0 and not all 0, "
+                                                   f"got {[float(x) for x in shown]}")):
+        psl.predict([[0.0]], bad)
+    with pytest.raises(ValueError, match=re.escape("responsibilities must be a mapping or a vector of length 2 "
+                                                   "(contexts ('A', 'B')), got shape (3,)")):
+        psl.predict([[0.0]], [1.0, 0.0, 0.0])
+    assert psl.predict([[0.0]], [3, 1]).event.tolist() == [1.0]   # normalised: A weighs 0.75
