@@ -308,3 +308,21 @@ def test_responsibilities_are_finite_non_negative_and_not_all_zero(bad):
                                                    "(contexts ('A', 'B')), got shape (3,)")):
         psl.predict([[0.0]], [1.0, 0.0, 0.0])
     assert psl.predict([[0.0]], [3, 1]).event.tolist() == [1.0]   # normalised: A weighs 0.75
+
+
+@pytest.mark.parametrize("confs, predicted, trust", [
+    ((1.0, 0.5), 1.0, 1.0),   # the first match has the best α·C: it alone predicts, trust exp(1·log2 1) = 1
+    ((0.5, 1.0), 2.0, 1.0),   # the second has: it predicts, though the first comes first
+    ((0.8, 0.5), 1.0, np.exp(0.8 * np.log2(0.8))),   # trust = exp(Σ M log2 M) over the one that predicts
+])
+def test_contexts_learning_records_the_prediction_of_the_best_match(confs, predicted, trust):
+    # strategy="contexts": h0 (0)=>1 and h1 (0)=>2, both matching 0 with α = 1, confidences
+    # `confs`; the trace of learning 0 -> 1 holds what the best α·C hypothesis predicted
+    psl = FuzzyPSL([1.0], 0.9, strategy="contexts")
+    psl.add_context("default")
+    for head, c in zip((1.0, 2.0), confs):
+        i = psl._add_hypothesis(None, np.array([0.0]), np.array([head]))
+        psl._num[i, 0], psl._den[i, 0] = c, 1.0
+    trace = psl.learn([[0.0], [1.0]])
+    assert trace.predictions[0].tolist() == [predicted]
+    assert trace.trust[0] == pytest.approx(trust)
