@@ -37,8 +37,8 @@ from hpsl.bus import Input, Message, Topic, as_input, messages_equal
 from hpsl.errors import HpslError
 from hpsl.layers.base import RunInfo
 
-__all__ = ["ContractError", "ContractReport", "ScriptedDemonstration", "check_contract", "record_demonstration",
-           "rotation_demonstrations", "rotation_events"]
+__all__ = ["ContractError", "ContractReport", "ScriptedDemonstration", "check_contract", "fuzzy_library",
+           "library_shape", "record_demonstration", "rotation_demonstrations", "rotation_events"]
 
 
 class ContractError(HpslError, AssertionError):
@@ -321,3 +321,26 @@ def rotation_demonstrations(steps: int = 40, n_points: int = 8) -> list[Scripted
     """
     return [ScriptedDemonstration("ccw", rotation_events(1, steps, n_points=n_points)),
             ScriptedDemonstration("cw", rotation_events(-1, steps, n_points=n_points))]
+
+
+def fuzzy_library(eps: Any, hypotheses: Sequence[tuple[int | None, Any, Any]], *, context: str = "default",
+                  **params: Any) -> Any:
+    """A :class:`hpsl.psl.FuzzyPSL` built by hand from ``(parent, condition, head)`` triples
+    (``parent`` the index of an earlier triple or ``None`` for a root; ``condition`` the
+    hypothesis' own, oldest, condition), each with confidence 1 in ``context``: a library
+    whose every hypothesis is known, for tests of the matching and prediction rules.
+    ``params`` go to the constructor."""
+    from hpsl.psl import FuzzyPSL
+
+    psl = FuzzyPSL(eps, **params)
+    psl.add_context(context)
+    for parent, cond, head in hypotheses:
+        i = psl._add_hypothesis(parent, np.asarray(cond, float), np.asarray(head, float))
+        psl._num[i, 0] = psl._den[i, 0] = 1.0
+    return psl
+
+
+def library_shape(psl: Any) -> list[tuple[tuple, tuple, int | None]]:
+    """Each hypothesis of a fuzzy library as ``(condition sequence, flattened; head; parent)``,
+    in creation order: its structure, to compare in tests."""
+    return [(tuple(h.body.ravel().tolist()), tuple(h.head.tolist()), h.parent) for h in psl.hypotheses]

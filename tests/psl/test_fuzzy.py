@@ -8,6 +8,7 @@ import pytest
 
 from hpsl.errors import FileFormatError
 from hpsl.psl import FuzzyPSL
+from hpsl.testing import fuzzy_library as build
 
 SYM = {"a": 0.0, "b": 1.0, "c": 2.0}
 NAME = {v: k for k, v in SYM.items()}
@@ -63,17 +64,7 @@ def test_trust_of_a_tie_between_two_hypotheses():
     assert p.membership([SYM["c"]]) == 0.5
 
 
-# --------------------------------------------------------------- hand-built libraries
-def build(eps, hyps, **kw):
-    """A library from (parent, condition, head) triples, every confidence 1 in 'default'."""
-    psl = FuzzyPSL(eps, **kw)
-    psl.add_context("default")
-    for parent, cond, head in hyps:
-        i = psl._add_hypothesis(parent, np.asarray(cond, float), np.asarray(head, float))
-        psl._num[i, 0] = psl._den[i, 0] = 1.0
-    return psl
-
-
+# --------------------------------------------------------------- hand-built libraries (hpsl.testing.fuzzy_library)
 @pytest.mark.parametrize("conjunction, floor, expected", [
     ("min", 0.0, 0.5),
     ("product", 0.0, 0.5 * 0.8),

@@ -15,11 +15,8 @@ import pytest
 
 from hpsl.errors import FileFormatError
 from hpsl.psl import FuzzyPSL
+from hpsl.testing import library_shape as shape
 from hpsl.psl._io import load_arrays, save_arrays
-
-
-def shape(psl):
-    return [(tuple(h.body.ravel().tolist()), tuple(h.head.tolist()), h.parent) for h in psl.hypotheses]
 
 
 @pytest.fixture(scope="module")

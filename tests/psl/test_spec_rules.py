@@ -8,20 +8,7 @@ import numpy as np
 import pytest
 
 from hpsl.psl import FuzzyPSL
-
-
-def build(eps, hyps, **kw):
-    """A library from (parent, condition, head) triples, every confidence 1 in 'default'."""
-    psl = FuzzyPSL(eps, **kw)
-    psl.add_context("default")
-    for parent, cond, head in hyps:
-        i = psl._add_hypothesis(parent, np.asarray(cond, float), np.asarray(head, float))
-        psl._num[i, 0] = psl._den[i, 0] = 1.0
-    return psl
-
-
-def shape(psl):
-    return [(tuple(h.body.ravel().tolist()), tuple(h.head.tolist()), h.parent) for h in psl.hypotheses]
+from hpsl.testing import fuzzy_library as build, library_shape as shape
 
 
 # --------------------------------------------------------------- history too short
