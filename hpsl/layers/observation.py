@@ -119,8 +119,9 @@ class ObservationParams:
         training, replace the fuzzy library by :meth:`hpsl.psl.FuzzyPSL.condensed` with
         ``fit=condense``, the action dimensions (the layout's first ``n_action``) as
         ``strict`` and ``tolerance=condense_tolerance`` cone widths: the hypotheses that
-        the others do not already predict (docs/fuzzy.md, "Condensed libraries").
-        Fuzzy learner with ``strategy="contexts"`` only.
+        the others do not already predict; every hypothesis whose head stands still
+        (all actions 0: where a behavior ends) is kept (docs/fuzzy.md, "Condensed
+        libraries"). Fuzzy learner with ``strategy="contexts"`` only.
     """
 
     learner: str = attrs.field(default="fuzzy", validator=attrs.validators.in_(_LEARNERS))
