@@ -163,3 +163,30 @@ def test_observation_dims_leave_the_action_out():
     bare = SwitchingContextLayer(SwitchingParams(nearest="fallback", nearest_dims="observation", cell=1.0))
     with pytest.raises(ValueError, match="n_action"):  # widths given, but no layout to tell the action
         bare.connect(MATCH, None).train(bare.new_state(), [ScriptedDemonstration(d.label, d.events) for d in demos])
+
+
+# ---------------------------------------------------------------- rules a mutation run found unguarded
+def test_a_batch_of_events_gives_one_row_each():
+    _, state = trained(SwitchingParams(nearest="fallback"))
+    batch = np.random.default_rng(2).uniform([-1, -2], [5, 2], (7, 2))  # 7 events of dimension 2
+    got = state.nearest_membership(batch)
+    assert got.shape == (7, 2)
+    np.testing.assert_array_equal(got, [state.nearest_membership(e) for e in batch])
+    with pytest.raises(ValueError, match="dimension 2"):
+        state.nearest_membership(batch[None])
+
+
+def test_nearest_needs_learned_events_and_widths_with_a_clear_message():
+    _, off = trained(SwitchingParams())
+    with pytest.raises(ValueError, match="no demonstrated events were learned"):
+        off.nearest_membership([0.0, 0.0])
+    layer = SwitchingContextLayer(SwitchingParams(nearest="fallback")).connect(MATCH, None)
+
+    class Bare:  # a duck-typed demonstration without a layout attribute
+        label, events = "west", np.zeros((3, 2))
+
+    no_eps = attrs.make_class("NoEps", {"eps": attrs.field(default=None)})()
+    for demos in ([Bare()], [ScriptedDemonstration("west", np.zeros((3, 2)), layout=no_eps)],
+                  [ScriptedDemonstration("west", np.zeros((3, 2)), layout=object())]):
+        with pytest.raises(ValueError, match=r"cell=\.\.\.\) or demonstrations with a layout \(its eps are the widths\)"):
+            layer.train(layer.new_state(), demos)
