@@ -34,21 +34,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--stay", type=float, default=0.999, help="the switching prior (default 0.999)")
     args = ap.parse_args(argv)
 
+    from _apartment_demos import training_and_held_out
     from hpsl.experiments import apartment_stack
     from hpsl.layers import BayesianContextLayer, ContextParams
     from hpsl.psl import recognition_error, switching_responsibilities, template
     from hpsl.stack import Replay
-    from hpsl.teacher import Teacher, apartment_behaviors
-    from hpsl.worlds.builtin import apartment
-    from hpsl.worlds.dart import DartWorld
 
     print(f"Python {platform.python_version()} on {platform.machine()}; stay {args.stay}")
     t0 = time.perf_counter()
-    behaviors = apartment_behaviors()
-    teacher = Teacher(DartWorld(apartment(), seed=0), seed=0)
-    by = {n: teacher.demonstrations(b, n=10) for n, b in behaviors.items()}
-    judge = Teacher(DartWorld(apartment(), seed=1000), seed=1000)
-    held = [judge.demonstrate(b) for _ in range(args.held) for b in behaviors.values()]
+    by, held = training_and_held_out(args.held)
     print(f"demonstrations: {time.perf_counter() - t0:.1f} s")
 
     recorded: list = []
@@ -95,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     stack = apartment_stack(context=Recording(ContextParams(stay=args.stay))).train(
         [d for ds in by.values() for d in ds])
     replays = matches(stack, held)
-    job = replays[:len(behaviors)]
+    job = replays[:len(by)]
     print(f"held-out replays: {time.perf_counter() - t0:.1f} s\n")
     print(f"{'sigma2':>6s} {'cv (training demos)':>20s} {'hpsl job (held-out)':>20s} "
           f"{f'all {len(held)} held-out':>16s}")

@@ -124,23 +124,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--tour-only", action="store_true", help="only the evidence on the tour, no cross-validation")
     args = ap.parse_args(argv)
 
+    from _apartment_demos import training_and_held_out
     from hpsl.experiments import apartment_stack
     from hpsl.experiments.control_recognition import _seed, tour_behavior
     from hpsl.layers import RecognitionLayer, SwitchingParams
     from hpsl.layers.messages import ContextMatch, RobotEvent, dominant_context
     from hpsl.psl import recognition_error, template
     from hpsl.stack import Replay, Stack
-    from hpsl.teacher import Teacher, apartment_behaviors
+    from hpsl.teacher import Teacher
     from hpsl.worlds.builtin import apartment
     from hpsl.worlds.dart import DartWorld
 
     print(f"Python {platform.python_version()} on {platform.machine()}")
     t0 = time.perf_counter()
-    behaviors = apartment_behaviors()
-    teacher = Teacher(DartWorld(apartment(), seed=0), seed=0)
-    by = {n: teacher.demonstrations(b, n=10) for n, b in behaviors.items()}
-    judge = Teacher(DartWorld(apartment(), seed=1000), seed=1000)
-    held = [judge.demonstrate(b) for _ in range(args.held) for b in behaviors.values()]
+    by, held = training_and_held_out(args.held)
     tour = Teacher(DartWorld(apartment(), seed=0), seed=0).demonstrate(tour_behavior(), start="7", seed=_seed(0, 3))
     print(f"demonstrations and the tour: {time.perf_counter() - t0:.1f} s")
 
@@ -219,7 +216,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"fold {fold}: {time.perf_counter() - t0:.1f} s", flush=True)
     stack = control_stack(every)
     replays = record(stack, [single(d) for d in held])
-    job = replays[:len(behaviors)]
+    job = replays[:len(by)]
     (tour_replay,) = record(stack, [tour_stream])
     state_all = evidence_layer(every)
     print(f"held-out replays and the tour: {time.perf_counter() - t0:.1f} s")
