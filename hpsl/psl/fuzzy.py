@@ -829,7 +829,6 @@ class FuzzyPSL:
             length, parent = self._length.view(), self._parent.view()
             cond_s = self._cond.view() * self._inv_eps
             blocks = []
-            anc = np.arange(n)
             for i in range(int(length.max())):   # condition i + 1, newest first
                 idx = np.flatnonzero(length > i)
                 # condition i + 1 of h is the own condition of its ancestor at level i + 1
@@ -838,7 +837,6 @@ class FuzzyPSL:
                     up = length[a] > i + 1
                     a[up] = parent[a[up]]
                 blocks.append((idx, np.ascontiguousarray(cond_s[a[idx]].T)))
-            del anc
             self._ref_cache = (n, blocks)
         blocks = self._ref_cache[1]
         depth = min(len(levels), newest + 1)
@@ -847,8 +845,7 @@ class FuzzyPSL:
             idx, cols = blocks[i]
             m = self._condition_membership(cols, hist_s[newest - i])
             alpha[idx] = np.minimum(alpha[idx], m)
-        alpha[self._length.view() > depth] = 0.0
-        out = []
+        out = []   # levels[:depth] only: a hypothesis longer than the history is never in them
         for level in levels[:depth]:
             a = alpha[level.ids.view()]
             out.append(a)
