@@ -12,9 +12,12 @@
 # tests are the fast ones of the learners and the layers: tests/psl and tests/layers; each
 # mutant runs only the tests that call the mutated function (mutmut's own stats run).
 # At the end it prints, per module, the killed share
-#   killed / (killed + survived + timeout + suspicious), "no tests" counted apart,
+#   killed / (killed + survived + timeout + suspicious), "no tests" counted apart
+#   (a mutant whose test run crashed, mutmut's "segfault", counts as killed: its tests failed),
 # and the same share with the untested mutants counted as survivors. RETRY_TIMEOUTS=1
 # first runs the timed-out mutants again (on a loaded machine a slow mutant times out).
+# TIMEOUT_MULTIPLIER (default mutmut's 15): a mutant times out after this many times its
+# tests' clean-run duration; a lower one stops mutants that only slow the tests down sooner.
 # docs/testing.md says what a run measured and which survivors are harmless.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,6 +42,7 @@ set -f  # the patterns are mutmut's globs, not the shell's
     for m in $MUTATE; do echo "    $m"; done
     echo "pytest_add_cli_args_test_selection ="
     for t in $TESTS; do echo "    $t"; done
+    echo "timeout_multiplier = ${TIMEOUT_MULTIPLIER:-15}"
     echo "pytest_add_cli_args ="
     echo "    -p"
     echo "    no:cacheprovider"
@@ -75,6 +79,8 @@ with open("results.txt", "w") as out:
             continue
         module = re.split(r"\.x[_\u01c1]", m.group(1), maxsplit=1)[0]
         status = m.group(2).strip()
+        if status == "segfault":  # the test process crashed under the mutant: the tests failed
+            status = "killed"
         counts[module][status] += 1
         if status not in ("killed", "not checked"):
             out.write(line)
