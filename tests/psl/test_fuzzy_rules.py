@@ -313,3 +313,61 @@ def test_contexts_learning_records_the_prediction_of_the_best_match(confs, predi
     trace = psl.learn([[0.0], [1.0]])
     assert trace.predictions[0].tolist() == [predicted]
     assert trace.trust[0] == pytest.approx(trust)
+
+
+def test_no_root_is_added_twice_when_the_library_fills_its_buffer_exactly():
+    # the hypothesis buffers hold 64 rows before they grow: with exactly 64 hypotheses,
+    # the last one a child, the next context's first step must still find the root it
+    # would otherwise add (the root's level is 0, not the length stored in the last slot)
+    psl = FuzzyPSL(1.0, 0.9)
+    psl.learn([[0.0], [1.0]], context="A")                  # (0) => 1
+    root = 0
+    while len(psl) < 63:
+        x = 10.0 * len(psl)
+        root = psl._add_hypothesis(None, np.array([x]), np.array([x + 1.0]))
+    psl._add_hypothesis(root, np.array([-3.0]), np.array([-4.0]))   # the 64th: a child
+    assert len(psl) == psl._length.data.shape[0] == 64
+    psl.learn([[0.0], [1.0]], context="B")
+    triples = shape(psl)
+    assert len(triples) == 64 and len(set(triples)) == 64
+    assert psl.hypotheses[0].confidence("B") > 0.0
+
+
+def _two_roots_at_zero(alpha_hat, heads=(1.0, 5.0), confidences=(0.5, 1.0)):
+    # (9) => 0, then two roots (0) => heads[0] and (0) => heads[1] with the given confidences
+    psl = build([1.0], [(None, [9.0], [0.0]), (None, [0.0], [heads[0]]), (None, [0.0], [heads[1]])],
+                alpha_hat=alpha_hat)
+    psl._num[1, 0], psl._num[2, 0] = confidences
+    return psl
+
+
+def test_learning_at_a_fit_of_exactly_alpha_hat_creates_nothing():
+    # after 9, 0 the roots at 0 predict 1 (C 0.5, fit 0.75) and 5 (C 1, fit 0): the best
+    # C·fit is 0.375 = α̂, which is not below α̂: nothing is learned
+    psl = _two_roots_at_zero(0.375)
+    trace = psl.learn([[9.0], [0.0], [1.25]])
+    assert trace.created == 0 and len(psl) == 3
+
+
+def test_a_head_that_fits_exactly_alpha_hat_is_grown():
+    # the same step with α̂ = 0.75: C·fit 0.375 is below it and the head of (0) => 1 fits
+    # 1.25 exactly at α̂, so that hypothesis grows a child instead of a new root
+    psl = _two_roots_at_zero(0.75)
+    trace = psl.learn([[9.0], [0.0], [1.25]])
+    assert trace.created == 1
+    assert shape(psl)[3] == ((9.0, 0.0), (1.25,), 1)
+
+
+def test_the_most_trusted_fitting_hypothesis_grows():
+    # both roots at 0 fit 1.05 (1.0 exactly, 0.95) and neither C·fit reaches α̂ = 0.8;
+    # the one with the higher confidence (0.75, the second) grows, not the better head
+    psl = _two_roots_at_zero(0.8, heads=(1.05, 1.1), confidences=(0.5, 0.75))
+    trace = psl.learn([[9.0], [0.0], [1.05]])
+    assert trace.created == 1
+    assert shape(psl)[3] == ((9.0, 0.0), (1.05,), 2)
+
+
+def test_a_learning_trace_names_its_context():
+    psl = FuzzyPSL(1.0)
+    assert psl.learn([[0.0], [1.0]], context="ToTV").context == "ToTV"
+    assert psl.learn([[0.0], [1.0]]).context == "default"
