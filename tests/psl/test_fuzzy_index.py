@@ -108,6 +108,14 @@ def test_grid_keys_are_the_spread_uncorrelated_dimensions():
     assert level.grid == expected
 
 
+def test_two_spread_dimensions_both_key_the_grid():
+    rng = np.random.default_rng(11)
+    level = _indexed(_roots(rng.uniform(0.0, 10.0, (_Level.INDEX_FROM, 2))))
+    assert sorted(level.key_dims.tolist()) == [0, 1]
+    one = _indexed(_roots(rng.uniform(0.0, 10.0, (_Level.INDEX_FROM, 1))))
+    assert one.key_dims.tolist() == [0]
+
+
 def test_grid_keeps_up_with_appends_and_rebuilds_when_the_level_doubles():
     conds = _spread_conditions(2 * _Level.INDEX_FROM + 5, seed=1)
     psl = _roots(conds[: _Level.INDEX_FROM])
