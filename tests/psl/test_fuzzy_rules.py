@@ -259,6 +259,11 @@ def test_the_demonstration_checks_name_the_problem():
     ({"head_floor": "0"}, TypeError, "head_floor must be a number, got '0'"),
     ({"saturation": 0.0}, ValueError, "saturation must be in (0, 1], got 0.0"),
     ({"saturation": True}, TypeError, "saturation must be a number, got True"),
+    ({"saturation": 1.5}, ValueError, "saturation must be in (0, 1], got 1.5"),
+    ({"alpha_hat": "0.9"}, TypeError, "alpha_hat must be a number, got '0.9'"),
+    ({"match_floor": None}, TypeError, "match_floor must be a number, got None"),
+    ({"dim": True}, TypeError, "dim must be a whole number or None, got True"),
+    ({"dim": 2.0}, TypeError, "dim must be a whole number or None, got 2.0"),
     ({"conjunction": "max"}, ValueError, "unknown conjunction 'max'; choose one of ('min', 'product', 'mean', 'rms')"),
     ({"selection": "first"}, ValueError, "unknown selection 'first'; choose one of ('longest', 'best-match')"),
     ({"strategy": "paper8"}, ValueError, "unknown strategy 'paper8'; choose one of ('paper7', 'paper6', 'contexts')"),
@@ -278,8 +283,13 @@ def test_the_bounds_of_the_parameters_are_accepted():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         FuzzyPSL(0.3, conjunction="mean", match_floor=0.65)
-    with pytest.warns(UserWarning, match=re.escape("conjunction='rms' with match_floor=0")):
+    with pytest.warns(UserWarning) as caught:
         FuzzyPSL(0.3, conjunction="rms")
+    assert str(caught[0].message) == (
+        "conjunction='rms' with match_floor=0: almost every hypothesis matches a little, so 'longest "
+        "first' always selects the single longest hypothesis; set match_floor (e.g. 0.65 as in "
+        "FuzzyPSL.controller_preset)")
+    assert caught[0].filename == __file__   # the warning points at the caller's line
 
 
 @pytest.mark.parametrize("bad", [[-0.5, 1.5], [np.nan, 1.0], [np.inf, 1.0], [0.0, 0.0], {"A": -1.0, "B": 2.0}])
