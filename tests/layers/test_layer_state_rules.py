@@ -125,9 +125,9 @@ def test_the_clamp_weights_are_checked_with_what_is_wrong():
 def test_the_clamped_layer_keeps_what_it_is_given_and_says_what_it_needs():
     layer = ClampedContextLayer(responsibilities={"a": 1.0}, name="cmd", period=2, below=MATCH, above=ABOVE)
     assert (layer.name, layer.period, layer.below, layer.above) == ("cmd", 2, MATCH, ABOVE)
-    with pytest.raises(ValueError, match=re.escape("ClampedContextLayer needs responsibilities={context: weight, ...}")):
+    with pytest.raises(ValueError, match="^" + re.escape("ClampedContextLayer needs responsibilities={context: weight, ...}") + "$"):
         ClampedContextLayer()
-    with pytest.raises(ValueError, match=re.escape("give either params or responsibilities, not both")):
+    with pytest.raises(ValueError, match="^" + re.escape("give either params or responsibilities, not both") + "$"):
         ClampedContextLayer(layer.params, responsibilities={"a": 1.0})
 
 

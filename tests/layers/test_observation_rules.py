@@ -153,9 +153,9 @@ def test_a_saved_layer_of_the_other_learner_or_without_a_library_is_refused():
     with pytest.raises(ValueError, match=re.escape("the saved observation layer used the 'discrete' learner, this one "
                                                    "is 'fuzzy'")):
         restored(obs, {**meta, "learner": "discrete"}, arrays)
-    with pytest.raises(ValueError, match=re.escape("the saved observation layer holds no library (nothing learned)")):
+    with pytest.raises(ValueError, match="^" + re.escape("the saved observation layer holds no library (nothing learned)") + "$"):
         restored(obs, meta, {})
-    with pytest.raises(ValueError, match=re.escape("the saved observation layer has eps but no library")):
+    with pytest.raises(ValueError, match="^" + re.escape("the saved observation layer has eps but no library") + "$"):
         restored(obs, meta, {"eps": arrays["eps"]})
     for eps in (np.array([0.3, 0.0]), np.array([0.3, -0.3]), np.array([0.3, np.inf]), np.array([0.3])):
         with pytest.raises(ValueError, match=re.escape(f"eps must be 2 finite positive widths (the library's "

@@ -160,7 +160,7 @@ def test_a_context_with_one_demonstrated_event_trains_saves_and_loads():
 
 def test_nearest_without_learned_events_says_so():
     _, state = trained(SwitchingParams())
-    with pytest.raises(ValueError, match=re.escape("no demonstrated events were learned (nearest='off' at training)")):
+    with pytest.raises(ValueError, match="^" + re.escape("no demonstrated events were learned (nearest='off' at training)") + "$"):
         state.nearest_membership([0.0, 0.0])
 
 
@@ -319,6 +319,28 @@ def test_the_discrete_likelihood_of_an_unseen_event_is_its_smoothed_share():
     got = [layer.step(state, t, {"observation/match": None, "robot/event": event(t, e)})["context/responsibility"].lam
            for t, e in enumerate(stream)]
     np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def test_the_discrete_likelihood_of_an_event_only_one_context_has_seen():
+    # each context's own count of the event (0 for the context that never saw it) smooths its probability
+    params = SwitchingParams(likelihood="discrete", cell=1.0, stay=0.9, order=1, strength=4.0)
+    demos = places(n=12)
+    layer, state = trained(params, demos)
+    sym = [[tuple(int(v) for v in np.rint(e)) for e in d.events] for d in demos]
+    alphabet = len({x for s in sym for x in s}) + 1
+    stream = [demos[1].events[0], demos[0].events[0], demos[1].events[5]]
+    symbols = [tuple(int(v) for v in np.rint(e)) for e in stream]
+    assert symbols[0] not in sym[0] and symbols[1] not in sym[1]
+    like = np.empty((3, 2))
+    for t, s in enumerate(symbols):
+        for c, seen in enumerate(sym):
+            lib = ArbitratedPSL(eager=1, max_length=1)
+            lib.learn_many([seen])
+            base = (seen.count(s) + 4.0 / alphabet) / (len(seen) + 4.0)
+            like[t, c] = lib.probability(symbols[max(0, t - 1):t], s, strength=4.0, alphabet=alphabet, base=base)
+    got = [layer.step(state, t, {"observation/match": None, "robot/event": event(t, e)})["context/responsibility"].lam
+           for t, e in enumerate(stream)]
+    np.testing.assert_allclose(got, switching_responsibilities(like, stay=0.9), rtol=1e-12)
 
 
 def test_an_event_of_the_wrong_dimension_is_named():
