@@ -381,3 +381,39 @@ def test_a_learning_trace_names_its_context():
     psl = FuzzyPSL(1.0)
     assert psl.learn([[0.0], [1.0]], context="ToTV").context == "ToTV"
     assert psl.learn([[0.0], [1.0]]).context == "default"
+
+
+def _growing_root_zero(extra):
+    # contexts strategy, α̂ 0.9: (0.1) => 1 is trusted at C 0.5, so after 9, 0 -> 1 it fits
+    # (head 1) without reaching α̂ and grows (9, 0.1) => 1 unless that child exists already;
+    # ``extra`` are further (parent, cond, head) triples without confidence
+    psl = build([1.0], [(None, [0.1], [1.0])] + extra, strategy="contexts", alpha_hat=0.9)
+    psl._num[0, 0] = 0.5
+    psl._num[1:len(psl), 0] = psl._den[1:len(psl), 0] = 0.0
+    return psl
+
+
+def test_the_child_of_hypothesis_0_is_found_though_it_matches_below_one():
+    # the child exists (learned elsewhere, no confidence here) and matches 9, 0 at α 0.9:
+    # it gets confidence, no copy is made (the α = 1 filter is for roots only)
+    psl = _growing_root_zero([(0, [9.0], [1.0])])
+    psl.learn([[9.0], [0.0], [1.0]])
+    triples = shape(psl)
+    assert triples.count(((9.0, 0.1), (1.0,), 0)) == 1
+    assert psl.hypotheses[1].confidence("default") > 0.0
+
+
+def test_a_child_of_another_parent_is_not_the_child_sought():
+    # (9, 0.2) => 1 has the same condition and head but its parent is (0.2) => 1: the child
+    # of hypothesis 0 is still created
+    psl = _growing_root_zero([(None, [0.2], [1.0]), (1, [9.0], [1.0])])
+    psl.learn([[9.0], [0.0], [1.0]])
+    assert ((9.0, 0.1), (1.0,), 0) in shape(psl)
+
+
+def test_the_child_is_found_among_several_children_of_its_parent():
+    # two children of hypothesis 0 match 9, 0; the second is the one sought
+    psl = _growing_root_zero([(0, [9.05], [1.0]), (0, [9.0], [1.0])])
+    psl.learn([[9.0], [0.0], [1.0]])
+    triples = shape(psl)
+    assert triples.count(((9.0, 0.1), (1.0,), 0)) == 1
