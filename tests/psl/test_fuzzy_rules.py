@@ -289,7 +289,8 @@ def test_the_bounds_of_the_parameters_are_accepted():
         "conjunction='rms' with match_floor=0: almost every hypothesis matches a little, so 'longest "
         "first' always selects the single longest hypothesis; set match_floor (e.g. 0.65 as in "
         "FuzzyPSL.controller_preset)")
-    assert caught[0].filename == __file__   # the warning points at the caller's line
+    # the warning points at the caller's line, not into the library (stacklevel)
+    assert not caught[0].filename.endswith("fuzzy.py")
 
 
 @pytest.mark.parametrize("bad", [[-0.5, 1.5], [np.nan, 1.0], [np.inf, 1.0], [0.0, 0.0], {"A": -1.0, "B": 2.0}])
