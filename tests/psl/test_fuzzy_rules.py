@@ -418,3 +418,14 @@ def test_the_child_is_found_among_several_children_of_its_parent():
     psl.learn([[9.0], [0.0], [1.0]])
     triples = shape(psl)
     assert triples.count(((9.0, 0.1), (1.0,), 0)) == 1
+
+
+def test_explain_scales_the_event_by_eps():
+    # eps 0.5: after 0 the head 1 fits 1.2 at 1 - 0.2 / 0.5 = 0.6 (not 1 - 0.2 * 0.5 = 0.9)
+    psl = build(0.5, [(None, [0.0], [1.0])], dim=1, alpha_hat=0.7)
+    assert psl.explain([[0.0]], [1.2]) is None
+    assert psl.explain([[0.0]], [1.1]) == 0          # 1 - 0.1 / 0.5 = 0.8
+    with pytest.raises(ValueError, match=re.escape("event contains NaN or inf")):
+        psl.explain([[0.0]], [np.nan])
+    with pytest.raises(ValueError, match=re.escape("event must have shape (1,), got (2,)")):
+        psl.explain([[0.0]], [1.0, 2.0])
