@@ -462,14 +462,15 @@ def evidence_lags(likelihoods, truth, hold: int = 1) -> list[int]:
     if like.shape != truth.shape:
         raise ValueError(f"likelihoods {like.shape} and truth {truth.shape} must both be (T, B)")
     _check_hold(hold)
-    with np.errstate(divide="ignore"):
-        logl = np.log(like)
     label = truth.argmax(axis=1)
     lags = []
-    for a, b in _switch_segments(label):
-        diff = logl[a:b, label[a]] - logl[a:b, label[a - 1]]
-        diff = np.where(np.isnan(diff), 0.0, diff)
-        lags.append(_first_held(np.cumsum(diff) > 0, hold))
+    # a likelihood 0 on both sides is no evidence either way (log 0 - log 0: nan, taken as 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logl = np.log(like)
+        for a, b in _switch_segments(label):
+            diff = logl[a:b, label[a]] - logl[a:b, label[a - 1]]
+            diff = np.where(np.isnan(diff), 0.0, diff)
+            lags.append(_first_held(np.cumsum(diff) > 0, hold))
     return lags
 
 
