@@ -323,11 +323,16 @@ class SwitchingContextLayer(ContextLayerBase):
             raise ValueError(f"{self.name!r}: an event of dimension {e.size}, expected {state.cell.size}")
         return tuple(int(v) for v in np.rint(e / state.cell))
 
+    @staticmethod
+    def _layout(demonstrations: Sequence[Any]) -> Any:
+        """The first demonstration's layout that is given (``None`` if none is)."""
+        return next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
+
     def _widths(self, demonstrations: Sequence[Any], what: str) -> np.ndarray:
         """``cell`` or the demonstrations' ``layout.eps``."""
         if self.params.cell is not None:
             return np.asarray(self.params.cell, dtype=float)
-        layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
+        layout = self._layout(demonstrations)
         if layout is None or getattr(layout, "eps", None) is None:
             raise ValueError(f"{self.name!r}: {what} needs SwitchingParams(cell=...) or "
                              "demonstrations with a layout (its eps are the widths)")
@@ -368,8 +373,7 @@ class SwitchingContextLayer(ContextLayerBase):
             widths = np.broadcast_to(self._widths(demonstrations, "nearest-event evidence"), (dim,)).astype(float)
             skip = 0
             if self.params.nearest_dims == "observation":
-                layout = next((d.layout for d in demonstrations if getattr(d, "layout", None) is not None), None)
-                skip = getattr(layout, "n_action", None)
+                skip = getattr(self._layout(demonstrations), "n_action", None)
                 if isinstance(skip, bool) or not isinstance(skip, int) or not 0 <= skip < dim:
                     raise ValueError(f"{self.name!r}: nearest_dims='observation' needs demonstrations with a layout "
                                      f"whose n_action leaves an observation (got n_action {skip!r}, {dim} dimensions)")
