@@ -243,7 +243,18 @@ def _experiment(args: argparse.Namespace, echo: Echo) -> int:
     if args.name is None:
         raise ValueError(f"name an experiment (one of: {', '.join(sorted(EXPERIMENTS))}) or pass --list")
     experiment(args.name)  # an unknown name is an error before the folder is made
+    seeds = None
+    if args.seeds is not None:
+        from hpsl.experiments.seeds import parse_seeds
+
+        seeds = parse_seeds(args.seeds)  # a bad seed is an error before any work
     _writable_folder(default_out(args.name) if args.out is None else args.out, "--out")
+    if seeds is not None:
+        from hpsl.experiments.seeds import run_seeds
+
+        run_seeds(args.name, seeds, out=default_out(args.name) if args.out is None else Path(args.out),
+                  quick=args.quick, workers=args.workers, engine=args.engine, strategy=args.strategy, echo=echo)
+        return 0
     run_experiment(args.name, quick=args.quick, workers=args.workers, engine=args.engine, out=args.out,
                    seed=args.seed, strategy=args.strategy, echo=echo)
     return 0
@@ -460,7 +471,11 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--engine", choices=("process", "ray"), default="process",
                      help="a local process pool or Ray tasks (needs hpsl[ray]; joins RAY_ADDRESS)")
     exp.add_argument("--out", default=None, help="the run folder (default: hpsl-out/experiments/NAME)")
-    exp.add_argument("--seed", type=_seed, default=0, help="the experiment's seed")
+    exp.add_argument("--seed", type=_seed, default=0, help="the experiment's seed (0 is a tuning seed)")
+    exp.add_argument("--seeds", nargs="+", default=None, metavar="S",
+                     help="run once per seed into OUT/seed-S and pool the tables (per-seed counts, pooled rate, "
+                          "95%% interval); 'report' stands for the report seeds "
+                          "(hpsl.experiments.seeds.REPORT_SEEDS), 'tuning' for the tuning seeds")
     exp.add_argument("--strategy", choices=("contexts", "paper7", "paper6"), default=None,
                      help="control-recognition: the observation layer's match-set rule (default: contexts, "
                           "the controller preset's; paper7: Paper VII's literal rule)")

@@ -223,7 +223,7 @@ def test_quick_first_run_reports_goals_and_replaces_old_recordings(tmp_path, cap
     assert "mostly 'ToTV'; goal 1 (TV) reached at" in out
     assert "mostly 'ToKitchen'; goal 2 (kitchen) reached at" in out
     assert out.count(", stopped there;") == 2
-    assert "(coverage: the share of ticks on which a learned hypothesis matched" in out
+    assert "(coverage: the share of ticks on which the observation layer had a trusted prediction" in out
     assert f"rerun --web-viewer {tmp_path}/run-from-4.rrd" in out
     assert sorted(p.name for p in tmp_path.glob("*.rrd")) == ["run-from-4.rrd", "run-from-7.rrd"]
     assert len(read_recording(tmp_path / "run-from-7.rrd").scalars("prediction/trust")[0]) == 600

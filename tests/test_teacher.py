@@ -201,15 +201,35 @@ def test_a_demonstration_records_where_and_when_and_its_seed(flat):
     assert Teacher(flat).demonstrate(behavior, start="4").seed is None
 
 
-def test_recording_poses_and_seeds_left_the_trajectories_as_they_were():
-    """The events of two fake-world demonstrations hash as they did at ce080ba, before the
-    teacher recorded poses, timestamps, world, start and seed (the new fields are records only)."""
-    import hashlib
+#: Cross-machine tolerance of the teacher's fake-world trajectories. Measured: forcing
+#: numpy's baseline SIMD path and a generic OpenBLAS kernel (NPY_DISABLE_CPU_FEATURES=
+#: "X86_V3 X86_V4 AVX512_ICL AVX512_SPR", OPENBLAS_CORETYPE=Prescott) moves 25 of 13,420
+#: values by at most 2.7e-15; 1e-9 leaves five orders of magnitude for other CPUs and
+#: libms while any change to what the teacher does moves values by far more.
+TRAJECTORY_ATOL = 1e-9
 
+
+def _two_demonstrations():
     teacher = Teacher(FakeWorld(apartment(), seed=0), seed=0)
     behaviors = apartment_behaviors()
-    digest = hashlib.sha256()
-    for demo in (teacher.demonstrate(behaviors["ToTV"], start="4", seed=11), teacher.demonstrate(behaviors["Wake"])):
-        digest.update(demo.events.tobytes())
-    assert digest.hexdigest() == "9ba78b3730f7b85d88cce2e5a241b8f5cf613e882c1429b0c4fae401d630d7e2", \
-        "the teacher's trajectories changed"
+    return (teacher.demonstrate(behaviors["ToTV"], start="4", seed=11), teacher.demonstrate(behaviors["Wake"]))
+
+
+def test_recording_poses_and_seeds_left_the_trajectories_as_they_were():
+    """The events of two fake-world demonstrations are those recorded at ce080ba, before the
+    teacher recorded poses, timestamps, world, start and seed (the new fields are records
+    only): the same length, and every value within TRAJECTORY_ATOL on any machine."""
+    from pathlib import Path
+
+    golden = np.load(Path(__file__).parent / "data" / "teacher-trajectories.npz")
+    for demo, key in zip(_two_demonstrations(), ("totv", "wake")):
+        assert demo.events.shape == golden[key].shape, "the teacher's trajectories changed length"
+        np.testing.assert_allclose(demo.events, golden[key], rtol=0, atol=TRAJECTORY_ATOL,
+                                   err_msg="the teacher's trajectories changed")
+
+
+def test_the_same_seed_gives_byte_identical_trajectories_in_one_process():
+    """On one machine and one set of versions, the same seeds give the same bytes."""
+    first, again = _two_demonstrations(), _two_demonstrations()
+    for a, b in zip(first, again):
+        assert a.events.tobytes() == b.events.tobytes()

@@ -313,14 +313,22 @@ def apartment_job(*, sim: str = "dart", demos_per_behavior: int = 10, ticks: int
         echo(f"  from {run['start']:>2}: {path}")
         echo(f"        mostly '{run['dominant']}'; {_goal_text(run, label)}; {run['travelled']:.1f} m, "
              f"{run['bumps']} bumps, coverage {run['coverage']:.0%} (took {secs:.1f} s)")
-    echo("  (coverage: the share of ticks on which a learned hypothesis matched and drove the robot; "
-         "on the others the reactive fallback drove)")
+    echo("  (coverage: the share of ticks on which the observation layer had a trusted prediction, trust > 0; "
+         "the arbiter still chooses what drives: the inverse, the view seeker or the reactive fallback)")
     echo(f"  recognizing and driving took {time.perf_counter() - t0:.1f} s ({where})")
     if rerun:
         echo(f"recordings: {out}/run-from-*.rrd  (open with: rerun {out}/run-from-{starts[0]}.rrd; "
              f"without a display: rerun --web-viewer {out}/run-from-{starts[0]}.rrd)")
     return {"recognition": recognition, "recognition_error": rec_err, "recognized_by": by,
             "control_recognition_error": control_err, "runs": runs, "library_size": library}
+
+
+#: What ``--seeds`` pools (:mod:`hpsl.experiments.seeds`): the held-out recognition error
+#: of the recognition layer and of the steering context layer, one figure per seed.
+SCALARS = {
+    "held-out recognition error (recognition layer)": lambda res: res["recognition_error"],
+    "held-out recognition error (context layer, steers)": lambda res: res["control_recognition_error"],
+}
 
 
 def run(*, quick: bool = False, workers: int | None = None, engine: str = "process",

@@ -98,6 +98,18 @@ CLAMPED_CASES = (
     Case("C1", BEHAVIORS, "clamped", "6", "TV", "", clamp="ToTV"),
     Case("C2", BEHAVIORS, "clamped", "6", "kitchen", "", clamp="ToKitchen"),
 )
+#: What ``--seeds`` pools per case (:mod:`hpsl.experiments.seeds`).
+MEASURES = {
+    "reached goal": lambda r: bool(r["goal_reached"]),
+    "reached goal, no contact": lambda r: bool(r["goal_reached"]) and r["bumps"] == 0,
+    "stopped at goal": lambda r: bool(r["stopped_at_goal"]),
+}
+#: The manual tour's figures, one per seed.
+SCALARS = {
+    "manual tour: right context share": lambda res: res["tour"]["right_share"],
+    "manual tour: recognition error": lambda res: res["tour"]["recognition_error"],
+}
+
 #: Cases whose first run is recorded to .rrd (8 is the paper's figure 2).
 REPRESENTATIVE = ("4", "8", "9", "10", "C1")
 

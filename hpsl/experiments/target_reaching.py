@@ -21,12 +21,11 @@ them, all from :func:`hpsl.experiments.apartment_stack`:
 
 The starts are drawn uniformly in the free space of the living room and the corridor
 east of the junction, outside the demonstrated start areas (2, 4, 5, 6), the TV (1)
-and the passage in front of it (8), and at least ``LEAVE_DISTANCE`` (1 m) from the TV
-area, with a uniform heading; every method drives from the same starts with the same
-seeds. The 1 m: an arrival counts only once the robot has been 1 m from its start
-(:class:`hpsl.experiments.trials.Goal`), so from a start nearer than that a robot that
-drives straight in and stops is judged a failure (two of the ten starts of seed 0 were
-0.4 and 0.8 m from the TV area before this rule; every method failed there).
+and the passage in front of it (8), with a uniform heading, before any run and never
+again after; every method drives from the same starts with the same seeds. A run
+reaches the TV when it enters the TV area from outside it (a start is never inside
+it); the headline, as in Paper VI, counts only runs that reached it without contact
+(no contact in the whole run).
 """
 
 from __future__ import annotations
@@ -41,7 +40,7 @@ import numpy as np
 from hpsl.experiments import report
 from hpsl.experiments._common import phase, rerun_representative, train_and_save
 from hpsl.experiments.report import RunFolder, markdown_table
-from hpsl.experiments.trials import LEAVE_DISTANCE, Goal, Trial, demonstrate, draw_starts, run_trials
+from hpsl.experiments.trials import Goal, Trial, demonstrate, draw_starts, run_trials
 
 SUMMARY = "Paper VI: ToTV from 10 unseen starts x 10 runs; PSL (with and without the view seeker) vs kNN cloning vs GMR vs the fallback alone"
 NAME = "target-reaching"
@@ -52,6 +51,14 @@ FILE_NAMES = {"PSL": "psl", "PSL, no seeker": "psl-no-seeker", "PSL, condensed":
               "kNN cloning": "knn", "GMR": "gmr", "fallback alone": "fallback"}
 EXCLUDE = ("1", "2", "4", "5", "6", "8")
 PAPER = {"PSL": "79%"}
+
+#: What ``--seeds`` pools per method (:mod:`hpsl.experiments.seeds`): reached without
+#: contact is Paper VI's success.
+MEASURES = {
+    "reached TV, no contact": lambda r: bool(r["goal_reached"]) and r["bumps"] == 0,
+    "reached TV": lambda r: bool(r["goal_reached"]),
+    "stopped at TV": lambda r: bool(r["stopped_at_goal"]),
+}
 
 
 def start_areas() -> list[Any]:
@@ -121,8 +128,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     echo(f"{NAME}{' (quick)' if quick else ''}: {len(methods)} methods x {n_starts} starts x {runs} runs, "
          f"{'DART' if sim == 'dart' else 'fake world'}, seed {seed}")
     starts = draw_starts(description, start_areas(), n_starts, _seed(seed, 1, zlib.crc32(b"unseen")),
-                         radius=robot.radius, height=robot.height, exclude=EXCLUDE,
-                         keep_away=[(goal.region, LEAVE_DISTANCE)])
+                         radius=robot.radius, height=robot.height, exclude=EXCLUDE)
     with phase(folder, "demonstrations", echo):
         demos = demonstrate({"ToTV": apartment_behaviors()["ToTV"]}, n_demos, seed=seed, sim=sim,
                             world=world, workers=workers, engine=engine, progress=echo)
@@ -143,6 +149,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
         rs = [r for r in records if r["case"] == method]
         ticks_to = [r["goal_tick"] for r in rs if r["goal_reached"]]
         rows.append({"method": method, "runs": len(rs), "reached": sum(r["goal_reached"] for r in rs),
+                     "clean": sum(MEASURES["reached TV, no contact"](r) for r in rs),
                      "stopped": sum(r["stopped_at_goal"] for r in rs),
                      "library": stacks[method]["library_size"],
                      "bumps": float(np.mean([r["bumps"] for r in rs])),
@@ -151,15 +158,14 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     folder.write_config({"quick": quick, "seed": seed, "sim": sim, "demonstrations": n_demos,
                          "starts": starts, "runs_per_start": runs, "ticks": ticks, "goal": goal.to_json(),
                          "methods": list(methods), "exclude": list(EXCLUDE),
-                         "keep_away": [[goal.region, LEAVE_DISTANCE]],
                          "start_areas": [a.to_json() for a in start_areas()], "stacks": stacks,
                          "trial_seeds": [t.seed for t in trials if t.case == methods[0]],
                          "preset": "controller", "timing": "change"})
     folder.write_trials(records)
     table = markdown_table(
-        ["method", "runs", "reached TV", "stopped at TV", "bumps/run", "coverage", "ticks to TV (median)",
-         "library", "paper"],
-        [[r["method"], r["runs"], f"{r['reached']} ({r['reached'] / r['runs']:.0%})", r["stopped"],
+        ["method", "runs", "reached TV, no contact", "reached TV", "stopped at TV", "bumps/run", "coverage",
+         "ticks to TV (median)", "library", "paper"],
+        [[r["method"], r["runs"], f"{r['clean']} ({r['clean'] / r['runs']:.0%})", r["reached"], r["stopped"],
           f"{r['bumps']:.1f}", f"{r['coverage']:.0%}",
           "-" if r["ticks_median"] is None else f"{r['ticks_median']:.0f}", r["library"],
           PAPER.get(r["method"], "-")]
@@ -169,8 +175,11 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
                                f"{n_demos} ToTV demonstrations, {'DART' if sim == 'dart' else 'fake world'}, "
                                f"seed {seed}",
                                "starts: uniform in the free living room and corridor, outside areas "
-                               + ", ".join(EXCLUDE) + f" and {LEAVE_DISTANCE:g} m or more from the TV area, uniform heading",
-                               "coverage: share of ticks the observation layer had a prediction with trust > 0",
+                               + ", ".join(EXCLUDE) + ", uniform heading, drawn once before any run",
+                               "reached TV: entered the TV area from outside it; no contact: and no tick in "
+                               "contact with a wall or furniture in the whole run (Paper VI's success)",
+                               "coverage: share of ticks the observation layer had a prediction with trust > 0 "
+                               "(whichever module then drove)",
                                "library: hypotheses of the observation layer's library (the same for every "
                                "method but the condensed one)"])
     with phase(folder, "figures and recordings", echo):

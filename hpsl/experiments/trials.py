@@ -49,8 +49,8 @@ STOP_DISTANCE = 0.1
 #: The dominant context of a tick whose top two responsibilities are this close
 #: (:func:`hpsl.layers.messages.dominant_context`, as ``RunResult.dominant``).
 UNDECIDED_MARGIN = 1e-6
-#: Arrivals count once the robot has been this far (m) from its start position, so
-#: wobbling over the edge of the start region is not an arrival.
+#: Re-entering the start region counts as an arrival once the robot has been this far
+#: (m) from its start position, so wobbling over the edge of the start region is not one.
 LEAVE_DISTANCE = 1.0
 
 
@@ -67,8 +67,10 @@ class Goal:
 
     Serve's lap from the kitchen is ``Goal("2", via=("8",))``: the robot must leave 2,
     pass the TV side of the table (8) and come back to 2. An *arrival* at a region is
-    a tick > 0 at which the robot is in it and was not at the tick before, so a trial
-    that starts in its goal region must leave it and come back.
+    a tick > 0 at which the robot is in it and was not at the tick before (it entered
+    from outside), so a trial that starts in its goal region must leave it and come
+    back; re-entering the start region counts only once the robot has been
+    ``LEAVE_DISTANCE`` from its start (wobbling over its edge is no arrival).
     """
 
     region: str = attrs.field(converter=str)
@@ -226,16 +228,14 @@ def context_segments(responsibility: np.ndarray, contexts: Sequence[str]) -> lis
 
 
 def _arrivals(inside: Sequence[str | None], poses: np.ndarray) -> list[tuple[int, str]]:
-    """(tick, region) for each tick > 0 at which the robot is in a region it was not in at
-    the tick before, from the first tick it is more than LEAVE_DISTANCE from its start on."""
+    """(tick, region) for each tick > 0 at which the robot enters a region from outside it
+    (it was not in that region at the tick before). Entering the region it started in
+    again counts only from the first tick it is more than LEAVE_DISTANCE from its start
+    on, so wobbling over the edge of the start region is not an arrival there."""
     away = np.flatnonzero(np.linalg.norm(poses[:, :2] - poses[0, :2], axis=1) > LEAVE_DISTANCE)
-    if away.size == 0:
-        return []
-    first = int(away[0])
-    # at the first tick away, a region other than the start's was entered on the way out
-    out = [(first, inside[first])] if inside[first] is not None and inside[first] != inside[0] else []
-    return out + [(t, r) for t, r in enumerate(inside)
-                  if t > first and r is not None and inside[t - 1] != r]
+    left = int(away[0]) if away.size else len(inside)
+    return [(t, r) for t, r in enumerate(inside)
+            if t > 0 and r is not None and inside[t - 1] != r and (r != inside[0] or t >= left)]
 
 
 def judge(description: Any, poses: np.ndarray, goal: Goal | None) -> dict[str, Any]:
@@ -280,8 +280,8 @@ def run_trial(trial: Trial, sinks: Sequence[Any] = (), result: list | None = Non
     The record holds the trial's own fields (``case``, ``stack`` as the file's name,
     ``sim``, ``start``, ``start_pose``, ``seed``, ``ticks``, ``goal``) and what happened:
     ``regions`` (each region entered, with its first tick; the start region at tick 0),
-    ``arrivals`` (every entry into a region, in order, once the robot has been 1 m from
-    its start; see :class:`Goal`), ``end_region``,
+    ``arrivals`` (every entry into a region from outside it, in order; the start region
+    only once the robot has been 1 m from its start; see :class:`Goal`), ``end_region``,
     ``goal_reached`` / ``goal_tick`` (see :class:`Goal`), ``stopped_at_goal`` (the goal
     was reached, the robot is in the goal region at the last tick and moved less than
     0.1 m along its path over the last 40 ticks), ``bumps``, ``coverage`` (share of

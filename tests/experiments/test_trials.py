@@ -197,3 +197,16 @@ def test_stacks_trained_in_workers_are_the_ones_trained_here(tmp_path):
         la, lb = a.state("observation").learned(), b.state("observation").learned()
         assert la[0] == lb[0] and la[1].keys() == lb[1].keys()
         assert all(np.array_equal(la[1][k], lb[1][k]) for k in la[1])
+
+
+def test_a_start_near_the_goal_arrives_by_entering_it_from_outside(flat):
+    """Arrival is entering a region from outside it: a start 0.4 m from the TV area that
+    drives straight in reaches it (no need to have been 1 m from the start first)."""
+    drive_in = _poses(*[(10.0 - 0.02 * k, 6.9) for k in range(30)], (9.3, 6.9), repeat=2)
+    rec = judge(flat, np.vstack([drive_in, _poses((9.3, 6.9), repeat=40)]), Goal("1"))
+    assert rec["arrivals"][0]["region"] == "1" and rec["goal_reached"] and rec["stopped_at_goal"]
+    # re-entering the start region is no arrival until the robot has been 1 m from its start
+    out_and_in = _poses((9.0, 1.5), (9.0, 2.2), (9.0, 1.5), repeat=5)
+    assert judge(flat, out_and_in, Goal("2"))["arrivals"] == []
+    far_and_back = _poses((9.0, 1.5), (9.0, 2.2), (9.0, 2.7), (9.0, 1.5), repeat=5)
+    assert judge(flat, far_and_back, Goal("2"))["goal_tick"] == 15
