@@ -218,6 +218,8 @@ def _check_contexts(stack: "Stack") -> None:
     for below, above in zip(stack.layers, stack.layers[1:]):
         lower = _contexts_of(stack._states[below.name])
         upper = _contexts_of(stack._states[above.name])
+        if getattr(above, "learns_composites", False):  # its contexts are routines of the behaviors below
+            upper = getattr(stack._states[above.name], "behaviors", upper)
         if lower is None or upper is None or not stack._states[above.name].trained:
             continue
         if len(set(upper)) != len(upper):
@@ -389,6 +391,30 @@ class Stack:
             modules = tuple(new if i == mods[0] else n for i, n in enumerate(modules))
         return Stack(layers, modules, **self._options)
 
+    def reconfigured(self, name: str, new: Any) -> "Stack":
+        """A copy of this stack, trained as it is, with the layer or module ``name``
+        described by ``new`` (of the same class): for settings that change how a trained
+        part runs, not what it learned, e.g. ``OrderLayer(OrderParams(clamp="News"))`` to
+        perform another routine with the same trained stack.
+
+        Raises
+        ------
+        TypeError
+            ``new`` is of another class than the part it replaces.
+        """
+        old = self[name]
+        if type(new) is not type(old):
+            raise TypeError(f"{name!r} is a {type(old).__name__}; reconfigure it with one, not a "
+                            f"{type(new).__name__} (use replace() to swap in another kind and retrain)")
+        if new.name != name:
+            new = new.renamed(name)
+        stack = self.replace(name, new)
+        for node_name, state in self._states.items():
+            if state.trained:
+                meta, arrays = state.learned()
+                stack._states[node_name].restore(meta, arrays)
+        return stack
+
     # ------------------------------------------------------------------ persistence
     def save(self, path: Any) -> None:
         """Write the stack (its description and everything it learned) to one pickle-free ``.npz``.
@@ -489,13 +515,24 @@ class Stack:
 
         Each demonstration carries ``.label`` (its behavior: the context name) and
         ``.events`` (a (T, D) array); ``.step_labels`` is used where present.
+
+        When a layer learns composites (``learns_composites = True``, as
+        :class:`hpsl.layers.OrderLayer` does), a *routine* — a demonstration whose step
+        labels name two or more behaviors under a label of its own — goes to that layer
+        only; every other node learns the behaviors from the single demonstrations
+        (:func:`hpsl.layers.order.single_behaviors`).
         """
         demos = list(demonstrations)
         if not demos:
             raise ValueError("train needs at least one demonstration")
+        singles = demos
+        if any(getattr(node, "learns_composites", False) for node in self.nodes):
+            from hpsl.layers.order import single_behaviors
+
+            singles = single_behaviors(demos)
         for node in self.nodes:
             try:
-                node.train(self._states[node.name], demos)
+                node.train(self._states[node.name], demos if getattr(node, "learns_composites", False) else singles)
             except (ValueError, TypeError, KeyError) as exc:
                 # Same exception class, so callers can still catch ValueError etc., with the node named.
                 raise type(exc)(f"training {node.name!r} failed: {exc}") from exc

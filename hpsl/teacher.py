@@ -520,6 +520,26 @@ def apartment_behaviors() -> dict[str, Behavior]:
     }
 
 
+def apartment_routines() -> dict[str, Behavior]:
+    """Two routines made of :func:`apartment_behaviors`, each step labelled with the
+    behavior in charge, both from the bed (3) and sharing their first behavior:
+
+    - ``Breakfast``: Wake -> ToKitchen -> Serve -> ToTV (out to the corridor, on to the
+      kitchen, the lap round the table, then to the TV);
+    - ``News``: Wake -> ToTV (out to the corridor, then straight to the TV).
+
+    At the corridor only the routine says what comes next. ToKitchen starts there
+    (its first two legs, hallway room to junction to corridor, are Wake's road already).
+    """
+    b = apartment_behaviors()
+    wake, to_tv, serve = b["Wake"].script, b["ToTV"].script, b["Serve"].script
+    to_kitchen = b["ToKitchen"].script[2:]  # from the corridor on
+    return {
+        "Breakfast": Behavior("Breakfast", [*wake, *to_kitchen, *serve, *to_tv], starts=("3",)),
+        "News": Behavior("News", [*wake, *to_tv], starts=("3",)),
+    }
+
+
 #: Footprint of the wooden cylinder of Paper IV (as a box) and where it waits to be loaded.
 PARCEL_SIZE = (0.03, 0.03, 0.04)
 PARCEL_AT_LOAD = Box("parcel", (0.07, 1.11), PARCEL_SIZE, kind="object")

@@ -14,13 +14,15 @@ from hpsl.layers import (BayesianContextLayer, ClampedContextLayer, ObservationL
 from hpsl.modules import (ForwardModule, GMRInverse, NearestNeighbourInverse, PSLInverse, ReactiveFallback,
                           TrustArbiter, ViewSeeker)
 from hpsl.layers.alternating import AlternatingObservationLayer
+from hpsl.layers.order import OrderLayer
 from hpsl.modules.hold import HoldLast
 from hpsl.registry import DuplicateRegistration, Registry, UnknownName, load_plugins
 
 
 def test_shipped_names_resolve_to_the_shipped_classes():
     assert registry.layers.names() == ("alternating-observation", "bayesian-context", "clamped-context",
-                                       "observation", "psl-context", "recognition", "switching-context")
+                                       "observation", "order", "psl-context", "recognition", "switching-context")
+    assert registry.layers.get("order") is OrderLayer
     assert registry.layers.get("switching-context") is SwitchingContextLayer
     assert registry.layers.get("recognition") is RecognitionLayer
     assert registry.layers.get("clamped-context") is ClampedContextLayer

@@ -27,6 +27,7 @@ EXPERIMENTS: dict[str, str] = {
     "hierarchy": "hpsl.experiments.hierarchy",
     "khepera-tasks": "hpsl.experiments.khepera_tasks",
     "recognition": "hpsl.experiments.recognition",
+    "routine": "hpsl.experiments.routine",
     "sine": "hpsl.experiments.sine",
     "target-reaching": "hpsl.experiments.target_reaching",
 }

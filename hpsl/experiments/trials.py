@@ -285,7 +285,7 @@ def run_trial(trial: Trial, sinks: Sequence[Any] = (), result: list | None = Non
     ``goal_reached`` / ``goal_tick`` (see :class:`Goal`), ``stopped_at_goal`` (the goal
     was reached, the robot is in the goal region at the last tick and moved less than
     0.1 m along its path over the last 40 ticks), ``bumps``, ``coverage`` (share of
-    ticks with trust > 0), ``travelled`` and ``moved_at_end`` (m), ``contexts`` (the
+    ticks with trust > 0), ``depth`` (the stack's layers), ``travelled`` and ``moved_at_end`` (m), ``contexts`` (the
     dominant context of each context layer as ``[name, first_tick, length]`` segments)
     and ``path`` (every ``path_every``-th pose, and the last).
 
@@ -316,6 +316,7 @@ def run_trial(trial: Trial, sinks: Sequence[Any] = (), result: list | None = Non
         "goal": None if trial.goal is None else trial.goal.to_json(),
     }
     record.update(judge(description, poses, trial.goal))
+    record["depth"] = len(stack.layers)
     record["bumps"] = int(res.bumps)
     record["coverage"] = _float(np.mean(np.asarray(res.trust) > 0))
     record["contexts"] = {layer: context_segments(lam, res.contexts[layer])

@@ -58,6 +58,11 @@ class ContextParams:
         Smallest share any context keeps, so that it can recover.
     top_down
         Smallest share of the prior kept by the context the layer above predicts next.
+    expectation
+        How strongly an expectation of the layer above (:attr:`Responsibility.expected`,
+        e.g. an :class:`hpsl.layers.OrderLayer`'s present and next context) shapes the
+        prior: each context's prior is multiplied by ``1 - expectation + expectation * ρ_c``,
+        ``ρ`` the expectation scaled to a largest weight of 1. 0: ignored.
     stay
         ``None`` (Paper VII): the floor keeps every context able to recover. A
         probability in (0, 1): a switching prior instead of the floor (an HMM forward
@@ -70,6 +75,7 @@ class ContextParams:
     floor: float = attrs.field(default=1e-3, validator=_unit("floor"))
     top_down: float = attrs.field(default=0.1, validator=_unit("top_down"))
     stay: float | None = attrs.field(default=None)
+    expectation: float = attrs.field(default=0.99, validator=_unit("expectation"))
 
     @stay.validator
     def _check_stay(self, _a: Any, value: Any) -> None:
@@ -255,9 +261,19 @@ class ContextLayerBase(LayerBase):
         return out
 
     def _with_top_down(self, state: ContextState, base: np.ndarray, inputs: Inputs) -> np.ndarray:
-        """``base`` with the context the layer above predicts next kept at ``top_down`` or more."""
+        """``base`` shaped by the layer above: weighted by its expectation (if it sends one,
+        see :attr:`ContextParams.expectation`), and the context it predicts next kept at
+        ``top_down`` or more."""
         msg = inputs.get(self.above.name) if self.above is not None else None
-        if msg is None or msg.predicted_next is None:
+        if msg is None:
+            return base
+        expected = msg.expected_dict()
+        weight = getattr(self.params, "expectation", 0.0)
+        if expected is not None and weight > 0:
+            rho = _normalised(self._aligned(state, list(expected), np.array(list(expected.values())),
+                                            f"the expectation on {self.above.name!r}"))
+            base = _normalised(np.asarray(base, dtype=float) * (1.0 - weight + weight * rho / rho.max()))
+        if msg.predicted_next is None:
             return base
         if msg.predicted_next not in state.contexts:
             raise KeyError(f"{self.name!r}: the layer above predicts context {msg.predicted_next!r}, "

@@ -30,6 +30,19 @@ def _names(value) -> tuple[str, ...]:
     return tuple(str(v) for v in value)
 
 
+def _expectation(value: Any) -> tuple[tuple[str, float], ...] | None:
+    """``None``, or ``{context: weight}`` (or its pairs) as pairs in the given order, weights finite and >= 0."""
+    if value is None:
+        return None
+    pairs = tuple((str(c), float(w)) for c, w in (value.items() if hasattr(value, "items") else value))
+    if not pairs or any(not np.isfinite(w) or w < 0 for _, w in pairs) or sum(w for _, w in pairs) <= 0:
+        raise ValueError(f"Responsibility: expected must map contexts to finite weights >= 0, not all 0, "
+                         f"got {value!r}")
+    if len({c for c, _ in pairs}) != len(pairs):
+        raise ValueError(f"Responsibility: expected names a context twice: {value!r}")
+    return pairs
+
+
 @attrs.frozen(kw_only=True, eq=False)
 class RobotEvent(Message):
     """The sensory-motor event ``e_t = (u_{t-1}, y_t)`` the source produced this tick."""
@@ -129,12 +142,17 @@ class Responsibility(Message):
     predicted_next
         The context a responsibility predictor expects next (``None`` if it
         has no prediction or the layer is not a predictor).
+    expected
+        What the publisher expects of the layer *below* it, over that layer's
+        contexts, as ``(context, weight)`` pairs (an :class:`hpsl.layers.OrderLayer`: the
+        context going on and the one predicted next); ``None``: no expectation.
     """
 
     contexts: tuple[str, ...] = attrs.field(converter=_names)
     lam: np.ndarray = attrs.field(converter=frozen_array)
     dominant: str = ""
     predicted_next: str | None = None
+    expected: tuple[tuple[str, float], ...] | None = attrs.field(default=None, converter=_expectation)
 
     def __attrs_post_init__(self) -> None:
         if self.lam.shape != (len(self.contexts),):
@@ -143,6 +161,10 @@ class Responsibility(Message):
     def as_dict(self) -> dict[str, float]:
         """``{context: λ(context)}``, the form :meth:`FuzzyPSL.predict` takes."""
         return {c: float(v) for c, v in zip(self.contexts, self.lam)}
+
+    def expected_dict(self) -> dict[str, float] | None:
+        """:attr:`expected` as ``{context: weight}`` (``None`` when there is none)."""
+        return None if self.expected is None else dict(self.expected)
 
 
 @attrs.frozen(kw_only=True, eq=False)

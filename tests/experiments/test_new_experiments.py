@@ -160,3 +160,27 @@ def test_hierarchy_quick(tmp_path):
     assert set(by_depth[2][0]["contexts"]) == {"context"}
     assert set(by_depth[3][0]["contexts"]) == {"context", "psl-context"}
     assert "| 3     | observation + Bayesian context + PSL context" in (tmp_path / "table.md").read_text()
+
+
+def test_routine_quick(tmp_path):
+    from hpsl.experiments.routine import behaviors_in_order, routine_steps
+
+    result = run_experiment("routine", quick=True, workers=2, out=tmp_path, echo=lambda _: None)
+    rows = {r["case"]: r for r in result["rows"]}
+    assert list(rows) == ["depth 2, Breakfast", "depth 2, News", "depth 3, Breakfast", "depth 3, News"]
+    assert routine_steps("Breakfast") == ["Wake", "ToKitchen", "Serve", "ToTV"]
+    assert routine_steps("News") == ["Wake", "ToTV"]
+    records = read_trials(tmp_path / "trials.jsonl")
+    assert records == result["records"] and len(records) == 4
+    assert {r["case"]: r["depth"] for r in records} == {c: int(c[6]) for c in rows}
+    # every row drives from the same start with the same seed
+    assert len({tuple(r["start"]) for r in records}) == 1 and len({r["seed"] for r in records}) == 1
+    depth3 = [r for r in records if r["depth"] == 3]
+    assert all(set(r["contexts"]) == {"context", "order"} for r in depth3)
+    # the order layer is clamped: its routine holds the whole run
+    assert [r["contexts"]["order"][0][0] for r in depth3] == ["Breakfast", "News"]
+    # the depth-2 stack is one file for both routines, the depth-3 one is clamped per routine
+    assert {r["stack"] for r in records} == {"depth2.npz", "depth3-breakfast.npz", "depth3-news.npz"}
+    for r in records:
+        assert all(b in ("Wake", "ToKitchen", "Serve", "ToTV") for b in behaviors_in_order(r))
+    assert "| depth 3, News " in (tmp_path / "table.md").read_text()

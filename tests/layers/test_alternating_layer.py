@@ -163,7 +163,8 @@ def test_learned_state_round_trips_and_an_untrained_backend_has_none():
     backend = trained()
     meta, arrays = backend.learned()
     assert meta == {"contexts": ["a", "b", "c"], "n_action": 2}
-    assert arrays["cell"].tolist() == [CELL] * 3 and set(arrays) == {"cell", "library0", "library1", "library2"}
+    assert arrays["cell"].tolist() == [CELL] * 3 and set(arrays) == {
+        "cell", "library0", "library1", "library2", "action_cells", "action_values", "action_counts"}
     fresh = AlternatingBackend(ObservationParams(learner="discrete", eps=CELL))
     assert fresh.learned() == ({}, {})
     fresh.restore({}, {})  # nothing saved: stays untrained
@@ -207,3 +208,32 @@ def test_the_layer_state_keeps_its_seed():
     state = AlternatingObservationLayer(ObservationParams(learner="discrete", eps=CELL)).new_state(7)
     assert state.seed == 7
     assert state.rng.random() == np.random.default_rng(7).random()
+
+
+def test_a_predicted_action_is_the_demonstrated_one_not_its_cells_centre():
+    # Paper IV's teacher commands in steps of 0.02 m/s; cells of 0.016 put 0.04 in cell 2 (centre 0.032)
+    # and 0.06 in cell 4 (centre 0.064): replaying the centre would drive another command.
+    cell = 0.016
+    d = SimpleNamespace(label="turn", layout=None,
+                        events=np.array([[0.02, 0.06, y] for _ in range(20) for y in (0.0, 0.016)]))
+    backend = AlternatingBackend(ObservationParams(learner="discrete", eps=cell))
+    backend.train([d])
+    assert backend.actions == {("u", 1, 4): {(0.02, 0.06): 40}}
+    event = backend.predict(np.array([[0.02, 0.06, 0.0]]), None)[0]
+    assert event[:2].tolist() == [0.02, 0.06] and event[2] == pytest.approx(cell)
+    # the most frequent demonstrated value of a cell wins; a tie goes to the one nearest the cell's mean
+    backend.actions = {("u", 1, 4): {(0.02, 0.06): 3, (0.018, 0.058): 3, (0.022, 0.07): 1}}
+    backend._update_replay()
+    assert backend._replay[("u", 1, 4)].tolist() == [0.02, 0.06]
+    # a stack saved before the demonstrated actions were kept replays the cell's centre
+    meta, arrays = backend.learned()
+    old = {k: v for k, v in arrays.items() if not k.startswith("action_")}
+    fresh = AlternatingBackend(ObservationParams(learner="discrete", eps=cell))
+    fresh.restore(meta, old)
+    assert fresh.actions is None
+    assert fresh.predict(np.array([[0.02, 0.06, 0.0]]), None)[0][:2] == pytest.approx([0.016, 0.064])
+    with pytest.raises(ValueError, match="the demonstrated actions need all of"):
+        fresh.restore(meta, {**old, "action_cells": arrays["action_cells"]})
+    bad = {**arrays, "action_values": arrays["action_values"] + 0.5}
+    with pytest.raises(ValueError, match="lie in their cells"):
+        fresh.restore(meta, bad)
