@@ -519,20 +519,20 @@ class Stack:
         When a layer learns composites (``learns_composites = True``, as
         :class:`hpsl.layers.OrderLayer` does), a *routine* — a demonstration whose step
         labels name two or more behaviors under a label of its own — goes to that layer
-        only; every other node learns the behaviors from the single demonstrations
-        (:func:`hpsl.layers.order.single_behaviors`).
+        whole and to every other node cut into one demonstration per behavior
+        (:func:`hpsl.layers.order.split_composites`).
         """
         demos = list(demonstrations)
         if not demos:
             raise ValueError("train needs at least one demonstration")
-        singles = demos
+        pieces = demos
         if any(getattr(node, "learns_composites", False) for node in self.nodes):
-            from hpsl.layers.order import single_behaviors
+            from hpsl.layers.order import split_composites
 
-            singles = single_behaviors(demos)
+            pieces = split_composites(demos)
         for node in self.nodes:
             try:
-                node.train(self._states[node.name], demos if getattr(node, "learns_composites", False) else singles)
+                node.train(self._states[node.name], demos if getattr(node, "learns_composites", False) else pieces)
             except (ValueError, TypeError, KeyError) as exc:
                 # Same exception class, so callers can still catch ValueError etc., with the node named.
                 raise type(exc)(f"training {node.name!r} failed: {exc}") from exc

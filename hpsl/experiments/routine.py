@@ -10,7 +10,8 @@ every step labelled with the behavior in charge:
 
 Both start at the bed (area 3) and share their first behavior: in the corridor only the
 routine says whether the kitchen or the TV comes next. Two stacks learn the same
-behaviors from the same single demonstrations:
+behaviors from the same demonstrations (the singles and the routines cut into one
+demonstration per behavior, :func:`hpsl.layers.order.split_composites`):
 
 - depth 2: observation layer and Bayesian context layer (the controller preset's
   switching prior), as in Paper VII's cases 8-10; it cannot be told a routine and from
@@ -111,7 +112,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     """
     from hpsl.demos import save_demonstrations
     from hpsl.experiments._common import train_and_save
-    from hpsl.layers import OrderLayer, OrderParams, single_behaviors
+    from hpsl.layers import OrderLayer, OrderParams, split_composites
     from hpsl.robots import KompaiLike
     from hpsl.teacher import apartment_behaviors, apartment_routines
     from hpsl.worlds.builtin import apartment
@@ -142,7 +143,8 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     files: dict[str, str] = {}
     stacks: dict[str, Any] = {}
     with phase(folder, "training", echo):
-        stacks["depth 2"] = train_and_save(stack(2, seed), single_behaviors(demos), folder.file("stacks/depth2.npz"))
+        # depth 2 learns what the layers under the order layer learn: the singles and the routines' pieces
+        stacks["depth 2"] = train_and_save(stack(2, seed), split_composites(demos), folder.file("stacks/depth2.npz"))
         three = stack(3, seed).train(demos)
         for routine in ROUTINES:
             clamped = three.reconfigured("order", OrderLayer(OrderParams(clamp=routine)))
@@ -154,8 +156,10 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
         for routine in ROUTINES:
             files[case_name(2, routine)] = str(folder.path / stacks["depth 2"]["file"])
         order_state = three.state("order")
-        echo(f"  depth 2: {stacks['depth 2']['demonstrations']} single demonstrations; depth 3: and "
-             f"{len(demos) - len(single_behaviors(demos))} routines, "
+        n_routines = sum(d.label in ROUTINES for d in demos)
+        echo(f"  depth 2: {len(demos) - n_routines} single demonstrations and {n_routines} routines cut into "
+             f"{stacks['depth 2']['demonstrations'] - len(demos) + n_routines} behaviors; depth 3: the same "
+             "under an order layer that learned the routines whole, "
              + "; ".join(f"{r}: {' -> '.join(routine_steps(r))}" for r in order_state.contexts))
 
     trials = [Trial(files[case_name(depth, routine)], world, starts[j], seed=_seed(seed, 2, j), ticks=ticks[routine],

@@ -31,9 +31,9 @@ def apartment_stack(preset: str = "controller", *, timing: str = "change", conte
     context
         The context layer: ``None`` for the Bayesian context layer (recognition; with the
         controller preset a switching prior, ``ContextParams(stay=0.999)``, instead of
-        Paper VII's floor: on held-out apartment demonstrations its recognition error is
-        0.046 against 0.066, and cases 8-10 of Paper VII's table reached 60/60 against
-        59/60 on the same starts and seeds), or a layer for its place, e.g.
+        Paper VII's floor, chosen on tuning seed 0 where its held-out recognition error
+        was 0.046 against 0.066; the report-seed figures are in ``docs/results.md``), or a
+        layer for its place, e.g.
         ``ClampedContextLayer(responsibilities={"ToTV": 1})`` to command a behavior.
     recognition
         With the controller preset, ``True`` (default) adds the recognition layer

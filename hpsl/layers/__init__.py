@@ -8,7 +8,7 @@ from hpsl.layers.messages import (
     RobotPose, dominant_context,
 )
 from hpsl.layers.observation import ObservationLayer, ObservationParams, ObservationState
-from hpsl.layers.order import OrderLayer, OrderParams, OrderState, single_behaviors
+from hpsl.layers.order import OrderLayer, OrderParams, OrderState, split_composites
 from hpsl.layers.psl_context import PSLContextLayer, PSLContextParams, PSLContextState, context_sequences
 from hpsl.layers.switching import RecognitionLayer, SwitchingContextLayer, SwitchingParams, SwitchingState
 
@@ -18,5 +18,5 @@ __all__ = [
     "ObservationLayer", "ObservationParams", "ObservationState", "PSLContextLayer", "PSLContextParams",
     "PSLContextState", "Responsibility", "UNDECIDED", "dominant_context", "RobotEvent", "RobotPose", "RunInfo", "context_sequences",
     "RecognitionLayer", "SwitchingContextLayer", "SwitchingParams", "SwitchingState",
-    "OrderLayer", "OrderParams", "OrderState", "single_behaviors",
+    "OrderLayer", "OrderParams", "OrderState", "split_composites",
 ]

@@ -280,11 +280,13 @@ class ContextLayerBase(LayerBase):
                            f"unknown here (known: {state.contexts})")
         return keep_share(base, state.contexts.index(msg.predicted_next), self.params.top_down)
 
-    def _publish(self, state: ContextState, tick: int, predicted_next: str | None = None) -> Outputs:
+    def _publish(self, state: ContextState, tick: int, predicted_next: str | None = None,
+                 inputs: Inputs | None = None) -> Outputs:
         dominant = dominant_context(state.contexts, state.lam)
+        above = inputs.get(self.above.name) if inputs is not None and self.above is not None else None
         return {self.up_topic.name: Responsibility(
             tick=tick, source=self.name, contexts=state.contexts, lam=state.lam,
-            dominant=dominant, predicted_next=predicted_next)}
+            dominant=dominant, predicted_next=predicted_next, begins=bool(getattr(above, "begins", False)))}
 
     def _bayes(self, state: ContextState, prior: np.ndarray, msg: ContextMatch) -> np.ndarray:
         from hpsl.psl import bayes_responsibility, switching_responsibilities
@@ -315,7 +317,7 @@ class BayesianContextLayer(ContextLayerBase):
             state.lam = self._bayes(state, prior, msg)
         else:
             state.lam = _normalised(prior)
-        return self._publish(state, tick)
+        return self._publish(state, tick, inputs=inputs)
 
 
 def _weights(value: Any) -> dict[str, float]:

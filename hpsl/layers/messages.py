@@ -146,6 +146,11 @@ class Responsibility(Message):
         What the publisher expects of the layer *below* it, over that layer's
         contexts, as ``(context, weight)`` pairs (an :class:`hpsl.layers.OrderLayer`: the
         context going on and the one predicted next); ``None``: no expectation.
+    begins
+        A new behavior begins now (an order layer found the one going on done): the
+        observation layer below starts its history again, as at the start of a run, so
+        the next behavior meets the history its demonstrations began with. A context
+        layer passes it on from the layer above.
     """
 
     contexts: tuple[str, ...] = attrs.field(converter=_names)
@@ -153,6 +158,7 @@ class Responsibility(Message):
     dominant: str = ""
     predicted_next: str | None = None
     expected: tuple[tuple[str, float], ...] | None = attrs.field(default=None, converter=_expectation)
+    begins: bool = attrs.field(default=False, converter=bool)
 
     def __attrs_post_init__(self) -> None:
         if self.lam.shape != (len(self.contexts),):

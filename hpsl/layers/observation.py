@@ -404,6 +404,13 @@ class ObservationState(LayerState):
         self.history.append(event)
         self.kept = event
 
+    def begin(self) -> None:
+        """Start the history again with the start marker (a behavior begins here)."""
+        self.history.clear()
+        self.kept = None
+        if self.start_marker and self.trained and self.backend.eps is not None:
+            self.history.append(START_MARKER * self.backend.eps)
+
     def _clear_running(self) -> None:
         self.history: deque[np.ndarray] = deque(maxlen=max(2, self._history_len()) if self.start_marker
                                                 else self._history_len())
@@ -530,6 +537,8 @@ class ObservationLayer(LayerBase):
         error = None
         if state.last_event is not None:
             error = float(np.max(np.abs(event - state.last_event) / state.backend.eps))
+        if prior is not None and prior.begins and state.start_marker:
+            state.begin()  # a new behavior begins: its demonstrations began with the marker
         state.push(event)
         predicted, trust, hypothesis, members = state.backend.predict(np.asarray(state.history), lam)
         state.last_members = members

@@ -4,9 +4,9 @@ the dissertation's chapter 3.2).
 A *routine* is a demonstration of several behaviors one after the other: its
 ``step_labels`` name the behavior in charge at each tick and its ``label`` names the
 routine (a label that is none of its step labels). :meth:`hpsl.stack.Stack.train`
-gives the routines to a layer that learns composites (this one) only; the layers
-and modules below learn each behavior from its single demonstrations
-(:func:`single_behaviors`).
+gives the routines whole to a layer that learns composites (this one); every other
+layer and module learns the behaviors from the single demonstrations and the
+routines cut into one demonstration per behavior (:func:`split_composites`).
 
 The layer sits over a context layer and runs on that layer's events, not on ticks:
 its event is the dominant context below (share at least ``dominance``) when it
@@ -42,7 +42,7 @@ from hpsl.layers.base import Inputs, Outputs, RunInfo, learner_from_bytes, learn
 from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _unit
 from hpsl.layers.messages import Responsibility, RobotEvent
 
-__all__ = ["OrderLayer", "OrderParams", "OrderState", "composite_steps", "single_behaviors"]
+__all__ = ["OrderLayer", "OrderParams", "OrderState", "composite_steps", "split_composites"]
 
 
 def _compressed(labels: Sequence[str]) -> list[str]:
@@ -62,29 +62,40 @@ def composite_steps(demo: Any) -> list[str] | None:
     return steps
 
 
-def single_behaviors(demonstrations: Sequence[Any]) -> list[Any]:
-    """The single-behavior demonstrations, what the layers below an order layer learn from.
+def split_composites(demonstrations: Sequence[Any]) -> list[Any]:
+    """The demonstrations the layers below an order layer learn from: every routine cut into
+    one demonstration per behavior (its step labels' runs, each labelled with its behavior),
+    single behaviors as they are.
 
-    Routines teach the order only. Cut into one demonstration per behavior they would
-    teach the behaviors too, but measured in the fake apartment (seed 0, 10 single
-    demonstrations of each behavior and 4 of each routine, 9 runs of News from the bed
-    at depth 2): with the pieces ToTV went round the table and wandered off the TV in
-    every run, stopping there in 1 of 9; without them it drove straight in and stopped
-    in 9 of 9.
-
-    Raises
-    ------
-    ValueError
-        A routine names a behavior no single demonstration shows.
+    Measured on tuning seed 0 (``hpsl experiment routine --seed 0``, DART): the layers below
+    trained on the single demonstrations only, the clamped depth-3 stack performed the
+    behaviors of Breakfast in order in 20 of 20 runs but ToTV, handed over in the kitchen
+    facing south where Serve's lap ends and no single ToTV demonstration starts, stood still
+    there in 18 (2 of 20 performed Breakfast); with the pieces, 4 of 4 performed Breakfast
+    and 4 of 4 News. (In the fake world the pieces made ToTV from the corridor go round the
+    table, stopping at the TV in 1 of 9 runs of News against 9 of 9: the fake world is not
+    where the experiments are judged.)
     """
-    singles = [d for d in demonstrations if composite_steps(d) is None]
-    known = {d.label for d in singles}
+    import attrs as _attrs
+
+    out = []
     for demo in demonstrations:
-        missing = [b for b in composite_steps(demo) or () if b not in known]
-        if missing:
-            raise ValueError(f"routine {demo.label!r} names behaviors {missing} that no single demonstration "
-                             "shows; the layers below learn each behavior from its own demonstrations")
-    return singles
+        if composite_steps(demo) is None:
+            out.append(demo)
+            continue
+        labels = list(demo.step_labels)
+        first = 0
+        for t in range(1, len(labels) + 1):
+            if t == len(labels) or labels[t] != labels[first]:
+                changes: dict[str, Any] = {"label": labels[first], "events": demo.events[first:t],
+                                           "step_labels": tuple(labels[first:t])}
+                for name in ("poses", "timestamps"):
+                    value = getattr(demo, name, None)
+                    if value is not None:
+                        changes[name] = np.asarray(value)[first:t]
+                out.append(_attrs.evolve(demo, **changes))
+                first = t
+    return out
 
 
 @attrs.frozen
@@ -391,6 +402,7 @@ class OrderLayer(ContextLayerBase):
             best = int(np.argmax(lam))
             if lam[best] >= self.params.dominance and (not state.symbols or state.symbols[-1] != msg.contexts[best]):
                 self._event(state, msg.contexts[best])
+        was_done = state.done
         event = inputs.get(self.event_topic)
         if event is not None and state.n_action > 0:
             action = np.asarray(event.event, dtype=float)[:state.n_action]
@@ -407,6 +419,7 @@ class OrderLayer(ContextLayerBase):
             worked = most is None or state.motion >= self.params.done_share * most
             if state.still >= self.params.still_ticks and state.moved and worked:
                 state.done = True
+        begins = state.done and not was_done and state.predicted_next is not None
         dominant_out = self._publish(state, tick, state.predicted_next)
         message = dominant_out[self.up_topic.name]
-        return {self.up_topic.name: attrs.evolve(message, expected=self._expectation(state))}
+        return {self.up_topic.name: attrs.evolve(message, expected=self._expectation(state), begins=begins)}

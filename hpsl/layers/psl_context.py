@@ -181,4 +181,4 @@ class PSLContextLayer(ContextLayerBase):
                 state.symbols.append(dominant)
                 guess = state.library.predict(list(state.symbols)) if state.library is not None else None
                 state.predicted_next = guess if guess in state.contexts else None
-        return self._publish(state, tick, state.predicted_next)
+        return self._publish(state, tick, state.predicted_next, inputs)

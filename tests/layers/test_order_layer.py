@@ -8,7 +8,7 @@ import pytest
 from hpsl.bus import Topic
 from hpsl.layers import (BayesianContextLayer, ContextMatch, ContextParams, ObservationLayer, ObservationParams,
                          OrderLayer, OrderParams, PSLContextLayer, Responsibility, RobotEvent, RunInfo,
-                         single_behaviors)
+                         split_composites)
 from hpsl.layers.order import composite_steps
 from hpsl.robots import EventLayout
 from hpsl.stack import Replay, Stack
@@ -63,9 +63,10 @@ def test_a_routine_is_a_demonstration_of_several_behaviors_under_its_own_label()
     assert composite_steps(demo("R", ["a", "a", "b"])) == ["a", "b"]
     assert composite_steps(demo("a", ["a", "a", "b"])) is None  # its label is one of its steps: a behavior
     assert composite_steps(demo("a", ["a"] * 6)) is None and composite_steps(demo("a")) is None
-    assert [d.label for d in single_behaviors(routines())] == ["a", "b", "c"]
-    with pytest.raises(ValueError, match=r"routine 'R' names behaviors \['z'\] that no single demonstration"):
-        single_behaviors([demo("a", ["a"] * 6), demo("R", ["a", "a", "z"])])
+    pieces = split_composites(routines())
+    assert [d.label for d in pieces] == ["a", "b", "c", "a", "b", "c", "a", "b", "c", "a", "c"]
+    assert [len(d.events) for d in pieces[3:6]] == [2, 2, 2] and pieces[3].step_labels == ("a", "a")
+    assert np.array_equal(pieces[-1].events, routines()[-1].events[3:])
 
 
 def test_training_learns_each_routine_and_refuses_what_it_cannot_use():
@@ -111,12 +112,16 @@ def test_a_clamped_routine_is_performed_in_order_and_its_behaviors_end_by_standi
         out = step(layer, state, t, "a", action=0.0)
     assert out.expected_dict() == {"a": 0.5, "b": 0.5}  # ... before it moved is no end
     out = step(layer, state, 5, "a", action=1.0)
+    begun = []
     for t in range(6, 9):
         out = step(layer, state, t, "a", action=0.0)
+        begun.append(out.begins)
     assert state.done and out.expected_dict() == {"a": 0.0, "b": 1.0}
-    out = step(layer, state, 9, "b")
+    assert begun == [False, False, True]  # the tick it is done: the next behavior begins
+    assert not step(layer, state, 9, "a", action=0.0).begins  # once
+    out = step(layer, state, 10, "b")
     assert not state.done and out.expected_dict() == {"b": 0.5, "c": 0.5}
-    out = step(layer, state, 10, "c")
+    out = step(layer, state, 11, "c")
     assert out.predicted_next is None and out.expected_dict() == {"c": 1.0}  # the routine's end
     layer.clamp(state, "R2")
     assert np.array_equal(state.lam, [0.0, 1.0])
@@ -185,7 +190,7 @@ def test_stacks_of_depth_three_and_four_compose_train_save_load_and_run(tmp_path
     layers.append(OrderLayer(OrderParams(clamp="turns")))
     stack = Stack(layers).train(rotation_routine_demos())
     assert len(stack.layers) == depth
-    # the routine went to the order layer only: the layers below know the behaviors
+    # the routine went to the order layer whole: the layers below know the behaviors
     assert stack.state("observation").backend.contexts == ("ccw", "cw")
     assert stack.state("context").contexts == ("ccw", "cw")
     assert stack.state("order").contexts == ("turns",)
@@ -212,3 +217,25 @@ def test_reconfigured_keeps_what_was_learned_and_refuses_another_kind():
     assert np.array_equal(res.responsibility["order"][-1], [1.0])
     with pytest.raises(TypeError, match="reconfigure it with one"):
         stack.reconfigured("order", PSLContextLayer())
+
+
+def test_a_beginning_behavior_restarts_the_observation_history_with_the_marker():
+    from hpsl.layers.observation import START_MARKER
+
+    prior = Topic("context/responsibility", Responsibility)
+    layer = ObservationLayer(ObservationParams(eps=0.3, start_marker=True)).connect(
+        Topic("robot/event", RobotEvent), prior)
+    state = layer.new_state(0)
+    layer.train(state, [ScriptedDemonstration("ccw", rotation_events(1, 24)),
+                        ScriptedDemonstration("cw", rotation_events(-1, 24))])
+    layer.start(state, RunInfo())
+    events = rotation_events(1, 6)
+    for t, e in enumerate(events[:4]):
+        layer.step(state, t, {"robot/event": RobotEvent(tick=t, source="robot", event=e, time=0.0), prior.name: None})
+    marker = START_MARKER * state.backend.eps
+    assert not any(np.array_equal(h, marker) for h in state.history)  # the marker has left the history
+    begins = Responsibility(tick=3, source="context", contexts=("ccw", "cw"), lam=[0.5, 0.5], begins=True)
+    layer.step(state, 4, {"robot/event": RobotEvent(tick=4, source="robot", event=events[4], time=0.0),
+                          prior.name: begins})
+    assert len(state.history) == 2 and np.array_equal(state.history[0], marker)
+    assert np.array_equal(state.history[1], events[4])
