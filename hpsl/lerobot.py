@@ -151,8 +151,10 @@ def export_lerobot(demos: Iterable[Any], folder: str | os.PathLike, *, robot_typ
                 arrays["step_label"] = pa.array(list(d.step_labels) if d.step_labels is not None else [None] * len(d),
                                                 pa.string())
             if posed:
+                # an episode without poses: empty rows, as a plain list column (pyarrow before 26 cannot
+                # read back a fixed-size list column of nulls from Parquet)
                 arrays[POSE] = pa.FixedSizeListArray.from_arrays(pa.array(d.poses.reshape(-1), pa.float64()), 3) \
-                    if d.poses is not None else pa.nulls(len(d), pa.list_(pa.float64(), 3))
+                    if d.poses is not None else pa.nulls(len(d), pa.list_(pa.float64()))
             path = tmp / DATA_PATH.format(episode_chunk=e // CHUNKS_SIZE, episode_index=e)
             path.parent.mkdir(parents=True, exist_ok=True)
             pq.write_table(pa.table(arrays), path)
