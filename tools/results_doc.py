@@ -75,6 +75,8 @@ def section(folder: Path) -> str:
     table = table_path.read_text().strip().splitlines()
     if table and table[0].startswith("# "):
         table = table[1:]  # the folder's own heading; the section has one
+    while table and not table[0].strip():
+        table = table[1:]
     lines += [line for line in table] + [""]
     return "\n".join(lines)
 
