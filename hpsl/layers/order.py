@@ -118,9 +118,9 @@ class OrderParams:
     still_ticks, still_below
         The behavior going on is *done* once the robot, having moved since it took over,
         has stood still (every action of its events within ``still_below``) for
-        ``still_ticks`` ticks: the expectation
-        sent down then goes to the predicted next behavior alone (20 ticks: the second
-        every demonstrated behavior with a goal ends standing still).
+        ``still_ticks`` ticks (20: the second every demonstrated behavior with a goal
+        ends standing still); the expectation sent down then goes to the predicted next
+        behavior alone.
     overdue
         The behavior going on is also done once the robot's motion since it took over
         (the sum over ticks of the norm of the action part of its events: odometry from
@@ -233,7 +233,8 @@ class OrderState(ContextState):
     def _snapshot(self) -> dict[str, Any]:
         snap = super()._snapshot()
         snap.update(behaviors=self.behaviors, symbols=tuple(self.symbols), predicted_next=self.predicted_next,
-                    clamped=self.clamped, events=self.events, still=self.still, moved=self.moved, motion=self.motion, done=self.done,
+                    clamped=self.clamped, events=self.events, still=self.still, moved=self.moved,
+                    motion=self.motion, done=self.done,
                     hypotheses={r: tuple((tuple(h.body), h.head, h.hits, h.matches) for h in lib.hypotheses)
                                 for r, lib in self.libraries.items()})
         return snap
@@ -244,13 +245,13 @@ class OrderLayer(ContextLayerBase):
 
     Goes over a context layer (it reads its :class:`Responsibility`)::
 
-        Stack([ObservationLayer(...), BayesianContextLayer(...), OrderLayer(clamp="Breakfast")], modules)
+        Stack([ObservationLayer(...), BayesianContextLayer(...),
+               OrderLayer(OrderParams(clamp="Breakfast"))], modules)
 
     Raises
     ------
     ValueError
-        At training: no routine among the demonstrations, a routine names a behavior
-        no single demonstration shows, or the clamp is not a routine.
+        At training: no routine among the demonstrations, or the clamp is not a routine.
     """
 
     default_name = "order"
@@ -283,8 +284,9 @@ class OrderLayer(ContextLayerBase):
         return OrderState(seed)
 
     def train(self, state: OrderState, demonstrations: Sequence[Any]) -> None:
-        """Learn each routine's behavior sequences; the behaviors are the single demonstrations' labels
-        and every behavior a routine names."""
+        """Learn each routine's behavior sequences and how much motion each of its behaviors
+        needed; the behaviors are the single demonstrations' labels and every behavior a
+        routine names."""
         from hpsl.psl import DiscretePSL
 
         routines: dict[str, list[list[str]]] = {}
@@ -420,6 +422,5 @@ class OrderLayer(ContextLayerBase):
             if state.still >= self.params.still_ticks and state.moved and worked:
                 state.done = True
         begins = state.done and not was_done and state.predicted_next is not None
-        dominant_out = self._publish(state, tick, state.predicted_next)
-        message = dominant_out[self.up_topic.name]
+        message = self._publish(state, tick, state.predicted_next)[self.up_topic.name]
         return {self.up_topic.name: attrs.evolve(message, expected=self._expectation(state), begins=begins)}
