@@ -26,7 +26,14 @@ below (:attr:`hpsl.layers.Responsibility.expected`): the behavior going on keeps
 routines by their ``λ``; before the first event, the routines' first behaviors).
 A Bayesian context layer weighs its prior by it (:attr:`ContextParams.expectation`),
 so a behavior the routine does not hold now cannot take over, and the predicted
-one is ready when the present one ends.
+one is ready when the present one ends. When the present behavior is done (see
+:class:`OrderParams`) and the routines agree on the next one, the message says a new
+behavior ``begins``: the observation layer starts its history again with the start
+marker, as the next behavior's demonstrations began.
+
+Told the routine, the layer performs it. Not told, it recognizes the routine, but on
+fresh apartment demonstrations it then recognizes the behaviors worse than two layers
+do (``benchmarks/routine_switches.py``): use it clamped.
 """
 
 from __future__ import annotations
@@ -213,6 +220,7 @@ class OrderState(ContextState):
         self.symbols: deque[str] = deque(maxlen=self._needed())
         self.predictions: dict[str, str | None] = {}
         self.predicted_next: str | None = None
+        self.next_share = 0.0  # the share of the routines' lambda that predicts predicted_next
         self.events = 0
         self.still = 0  # ticks the robot has stood still
         self.moved = False  # the robot moved since the behavior going on took over
@@ -233,6 +241,7 @@ class OrderState(ContextState):
     def _snapshot(self) -> dict[str, Any]:
         snap = super()._snapshot()
         snap.update(behaviors=self.behaviors, symbols=tuple(self.symbols), predicted_next=self.predicted_next,
+                    next_share=self.next_share,
                     clamped=self.clamped, events=self.events, still=self.still, moved=self.moved,
                     motion=self.motion, done=self.done,
                     hypotheses={r: tuple((tuple(h.body), h.head, h.hits, h.matches) for h in lib.hypotheses)
@@ -368,6 +377,8 @@ class OrderLayer(ContextLayerBase):
             if guess is not None and guess in state.behaviors:
                 votes[guess] = votes.get(guess, 0.0) + float(w)
         state.predicted_next = max(votes, key=votes.get) if votes else None
+        # how sure the routines are of it: the share of lambda that predicts it
+        state.next_share = votes[state.predicted_next] / float(np.sum(state.lam)) if votes else 0.0
 
     def _expectation(self, state: OrderState) -> dict[str, float]:
         """What this layer expects of the layer below (see the module docstring)."""
@@ -421,6 +432,8 @@ class OrderLayer(ContextLayerBase):
             worked = most is None or state.motion >= self.params.done_share * most
             if state.still >= self.params.still_ticks and state.moved and worked:
                 state.done = True
-        begins = state.done and not was_done and state.predicted_next is not None
+        # a new behavior begins only when the routines agree on which (at the dominance share)
+        begins = state.done and not was_done and state.predicted_next is not None \
+            and state.next_share >= self.params.dominance
         message = self._publish(state, tick, state.predicted_next)[self.up_topic.name]
         return {self.up_topic.name: attrs.evolve(message, expected=self._expectation(state), begins=begins)}

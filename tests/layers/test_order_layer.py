@@ -239,3 +239,15 @@ def test_a_beginning_behavior_restarts_the_observation_history_with_the_marker()
                           prior.name: begins})
     assert len(state.history) == 2 and np.array_equal(state.history[0], marker)
     assert np.array_equal(state.history[1], events[4])
+
+
+def test_a_new_behavior_begins_only_when_the_routines_agree_on_it():
+    layer, state = trained(still_ticks=2, overdue=None)  # not told: R1 and R2 both begin with a
+    step(layer, state, 0, "a", action=1.0)
+    assert state.predicted_next in ("b", "c") and state.next_share == pytest.approx(0.5)
+    outs = [step(layer, state, t, "a", action=0.0) for t in (1, 2)]
+    assert state.done and not any(o.begins for o in outs)  # done, but b or c: nobody says which begins
+    told, told_state = trained(clamp="R2", still_ticks=2, overdue=None)
+    step(told, told_state, 0, "a", action=2.0)  # R2's a needed 3 of motion: half of it is done
+    outs = [step(told, told_state, t, "a", action=0.0) for t in (1, 2)]
+    assert told_state.next_share == 1.0 and [o.begins for o in outs] == [False, True]
