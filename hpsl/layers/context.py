@@ -270,8 +270,8 @@ class ContextLayerBase(LayerBase):
         expected = msg.expected_dict()
         weight = getattr(self.params, "expectation", 0.0)
         if expected is not None and weight > 0:
-            rho = _normalised(self._aligned(state, list(expected), np.array(list(expected.values())),
-                                            f"the expectation on {self.above.name!r}"))
+            rho = self._aligned(state, list(expected), np.array(list(expected.values())),
+                                f"the expectation on {self.above.name!r}")
             base = _normalised(np.asarray(base, dtype=float) * (1.0 - weight + weight * rho / rho.max()))
         if msg.predicted_next is None:
             return base

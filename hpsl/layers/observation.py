@@ -414,11 +414,10 @@ class ObservationState(LayerState):
     def _clear_running(self) -> None:
         self.history: deque[np.ndarray] = deque(maxlen=max(2, self._history_len()) if self.start_marker
                                                 else self._history_len())
-        if self.start_marker and self.trained and self.backend.eps is not None:
-            self.history.append(START_MARKER * self.backend.eps)
+        self.kept: np.ndarray | None = None  # the last event that was a change
+        self.begin()
         self.last_members: dict[str, Any] = {}
         self.last_event: np.ndarray | None = None
-        self.kept: np.ndarray | None = None  # the last event that was a change
 
     def _history_len(self) -> int:
         if self.history_limit is not None:
