@@ -55,11 +55,19 @@ DEPTHS = (2, 3)
 #: A dominant behavior of the context layer counts in the order of behaviors when it lasts this long (ticks).
 MIN_SEGMENT = 20
 
+
+
+def _in_order(record: dict[str, Any]) -> bool:
+    """Whether the run's dominant behaviors were exactly its routine's (the routine from its case name)."""
+    return behaviors_in_order(record) == routine_steps(record["case"].split(", ")[1])
+
+
 #: What ``--seeds`` pools per row (:mod:`hpsl.experiments.seeds`).
 MEASURES = {
     "performed, stopped at TV": lambda r: bool(r["stopped_at_goal"]),
     "performed": lambda r: bool(r["goal_reached"]),
     "performed, no contact": lambda r: bool(r["goal_reached"]) and r["bumps"] == 0,
+    "behaviors in order": _in_order,
 }
 
 
@@ -172,7 +180,7 @@ def run(*, quick: bool = False, workers: int | None = None, engine: str = "proce
     rows = []
     for depth, routine in cases:
         rs = [r for r in records if r["case"] == case_name(depth, routine)]
-        in_order = [behaviors_in_order(r) == routine_steps(routine) for r in rs]
+        in_order = [_in_order(r) for r in rs]
         switches = [max(0, len(behaviors_in_order(r)) - 1) for r in rs]
         rows.append({"case": case_name(depth, routine), "depth": depth, "routine": routine, "runs": len(rs),
                      "performed": sum(MEASURES["performed"](r) for r in rs),

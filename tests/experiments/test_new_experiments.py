@@ -181,6 +181,12 @@ def test_routine_quick(tmp_path):
     assert [r["contexts"]["order"][0][0] for r in depth3] == ["Breakfast", "News"]
     # the depth-2 stack is one file for both routines, the depth-3 one is clamped per routine
     assert {r["stack"] for r in records} == {"depth2.npz", "depth3-breakfast.npz", "depth3-news.npz"}
+    from hpsl.experiments.routine import MEASURES
+
     for r in records:
         assert all(b in ("Wake", "ToKitchen", "Serve", "ToTV") for b in behaviors_in_order(r))
+        routine = r["case"].split(", ")[1]
+        assert MEASURES["behaviors in order"](r) == (behaviors_in_order(r) == routine_steps(routine))
+    assert [r["in_order"] for r in result["rows"]] == [
+        sum(MEASURES["behaviors in order"](r) for r in records if r["case"] == c) for c in rows]
     assert "| depth 3, News " in (tmp_path / "table.md").read_text()
