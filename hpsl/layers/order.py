@@ -48,15 +48,18 @@ from hpsl.bus import Input, Topic
 from hpsl.layers.base import Inputs, Outputs, RunInfo, learner_from_bytes, learner_to_bytes
 from hpsl.layers.context import ContextLayerBase, ContextState, _normalised, _unit
 from hpsl.layers.messages import Responsibility, RobotEvent
+from hpsl.layers.psl_context import _compressed
 
 __all__ = ["OrderLayer", "OrderParams", "OrderState", "composite_steps", "split_composites"]
 
 
-def _compressed(labels: Sequence[str]) -> list[str]:
-    out: list[str] = []
-    for label in labels:
-        if not out or out[-1] != label:
-            out.append(label)
+def _runs(labels: Sequence[str]) -> list[tuple[str, int, int]]:
+    """``(label, first, end)`` for each run of equal labels."""
+    out, first = [], 0
+    for t in range(1, len(labels) + 1):
+        if t == len(labels) or labels[t] != labels[first]:
+            out.append((labels[first], first, t))
+            first = t
     return out
 
 
@@ -90,18 +93,14 @@ def split_composites(demonstrations: Sequence[Any]) -> list[Any]:
         if composite_steps(demo) is None:
             out.append(demo)
             continue
-        labels = list(demo.step_labels)
-        first = 0
-        for t in range(1, len(labels) + 1):
-            if t == len(labels) or labels[t] != labels[first]:
-                changes: dict[str, Any] = {"label": labels[first], "events": demo.events[first:t],
-                                           "step_labels": tuple(labels[first:t])}
-                for name in ("poses", "timestamps"):
-                    value = getattr(demo, name, None)
-                    if value is not None:
-                        changes[name] = np.asarray(value)[first:t]
-                out.append(_attrs.evolve(demo, **changes))
-                first = t
+        for label, first, end in _runs(list(demo.step_labels)):
+            changes: dict[str, Any] = {"label": label, "events": demo.events[first:end],
+                                       "step_labels": (label,) * (end - first)}
+            for name in ("poses", "timestamps"):
+                value = getattr(demo, name, None)
+                if value is not None:
+                    changes[name] = np.asarray(value)[first:end]
+            out.append(_attrs.evolve(demo, **changes))
     return out
 
 
@@ -312,13 +311,10 @@ class OrderLayer(ContextLayerBase):
             if n_action == 0:
                 continue  # no layout: which columns are actions is unknown, nothing is ever overdue
             motion = np.linalg.norm(np.asarray(demo.events, dtype=float)[:, :n_action], axis=1)
-            labels, first = list(demo.step_labels), 0
-            for t in range(1, len(labels) + 1):
-                if t == len(labels) or labels[t] != labels[first]:
-                    total = float(motion[first:t].sum())
-                    if total > 0:
-                        most[labels[first]] = max(most.get(labels[first], 0.0), total)
-                    first = t
+            for label, first, end in _runs(list(demo.step_labels)):
+                total = float(motion[first:end].sum())
+                if total > 0:
+                    most[label] = max(most.get(label, 0.0), total)
         if not routines:
             raise ValueError(f"{self.name!r} learns routines: demonstrations whose step labels name two or more "
                              "behaviors under a label of their own; there are none")
